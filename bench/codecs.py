@@ -32,6 +32,8 @@ import zstandard  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from frames import real_colour, synthetic_frames  # noqa: E402
 
+from cell.joblog.foxglove import png_bgr8  # noqa: E402  the log's own colour encoder (fpng)
+
 cv2.setNumThreads(1)
 
 
@@ -61,6 +63,14 @@ def _png(image):
 
 def _png_decode(data, like):
     return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+
+
+def _fpng_zstd(image):  # what a zstd chunk around the PNG would add
+    return _ZSTD1[0](png_bgr8(image))
+
+
+def _fpng_zstd_decode(data, like):
+    return _png_decode(_ZSTD1[1](data), like)
 
 
 def _jxl(image):
@@ -96,6 +106,8 @@ BYTES = {
 }
 COLOUR = {
     **BYTES,
+    "png (fpng, fmt 2)": (png_bgr8, _png_decode),
+    "png (fpng)+zstd-1": (_fpng_zstd, _fpng_zstd_decode),
     "png-1 (cv2)": (_png, _png_decode),
     "jpeg-xl lossless e1": (_jxl_bgr, _jxl_bgr_decode),
     "webp lossless m0": (_webp, _webp_decode),

@@ -4,7 +4,10 @@ Format 1: every channel JSON (jsonschema), images as base64. Format 2: the
 channels Foxglove has a schema for (images, transforms, the tracked line,
 events) in Foxglove's protobuf schemas, images as bytes; the project's own
 channels JSON as in format 1; and `/cell/chain`, which chains the protobuf
-records (they have no room for `seq` and `prev`).
+records (they have no room for `seq` and `prev`). Format 2's colour is a PNG
+`foxglove.CompressedImage`; format 2 logs written before it carry a `bgr8`
+`foxglove.RawImage` there, which the reader still takes (`ALTERNATIVES`): the
+channel's schema says which, and either decodes to the same image.
 """
 
 from __future__ import annotations
@@ -76,7 +79,8 @@ class ChannelSpec:
 
 
 #: The Foxglove SDK's message classes by schema name (their protobuf descriptors are the channels' schemas).
-_NATIVE = {cls.get_schema().name: cls for cls in (fm.RawImage, fm.FrameTransform, fm.SceneUpdate, fm.Log)}
+_NATIVE = {cls.get_schema().name: cls for cls in (fm.RawImage, fm.CompressedImage, fm.FrameTransform, fm.SceneUpdate,
+                                                   fm.Log)}
 
 
 _CHAIN = {
@@ -143,8 +147,10 @@ _COVERS = {"type": "array", "description": "[sequence, hex sha256 of the payload
            "items": {"type": "array", "prefixItems": [{"type": "integer"}, {"type": "string"}]}}
 #: Format 2: the Foxglove channels in Foxglove's protobuf schemas, the project's own ones as in format 1.
 _NATIVE_TOPICS = {TF, COLOR, DEPTH, SHAPE_LINE, EVENTS}
+_SCHEMAS_V2 = {COLOR: "foxglove.CompressedImage"}
 CHANNELS_V2: tuple[ChannelSpec, ...] = tuple(
-    ChannelSpec(spec.topic, spec.schema_name, native=True) if spec.topic in _NATIVE_TOPICS else spec
+    ChannelSpec(spec.topic, _SCHEMAS_V2.get(spec.topic, spec.schema_name), native=True)
+    if spec.topic in _NATIVE_TOPICS else spec
     for spec in CHANNELS if spec.topic != SEAL
 ) + (
     ChannelSpec(CHAIN, "cell.Chain", _own("cell.Chain", "Chains the protobuf records before it, which carry no "
@@ -154,3 +160,12 @@ CHANNELS_V2: tuple[ChannelSpec, ...] = tuple(
 
 #: Format version -> its channels by topic.
 FORMATS: dict[int, dict[str, ChannelSpec]] = {1: {s.topic: s for s in CHANNELS}, 2: {s.topic: s for s in CHANNELS_V2}}
+#: Format version -> topic -> what earlier writers of that format declared there, read as well:
+#: format 2's colour was a bgr8 RawImage (the camera's bytes) before it became a PNG.
+ALTERNATIVES: dict[int, dict[str, ChannelSpec]] = {2: {COLOR: ChannelSpec(COLOR, "foxglove.RawImage", native=True)}}
+
+
+def accepted(version: int, topic: str) -> tuple[ChannelSpec, ...]:
+    """The declarations a reader of format `version` takes for `topic`: the format's own first."""
+    found = [spec for spec in (FORMATS[version].get(topic), ALTERNATIVES.get(version, {}).get(topic)) if spec]
+    return tuple(found)

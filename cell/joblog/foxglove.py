@@ -3,8 +3,11 @@
 Pure functions from the cell's values to `foxglove.messages` objects (the
 Foxglove SDK's own schema classes); `encoded(message)` gives the bytes and the
 schema (protobuf, Foxglove's official descriptors) that an MCAP channel or a
-Foxglove WebSocket channel declares. Images are copied into the message as
-they are (lossless, bit-exact): `bgr8` colour and `16UC1` little-endian depth.
+Foxglove WebSocket channel declares. Images are lossless (bit-exact): colour as
+a PNG `CompressedImage` (fpng: as fast as zstd-1 over the raw bytes, a fifth
+fewer bytes, and Foxglove decodes it; bench/codecs.py), depth as `16UC1`
+little-endian `RawImage` (a 16-bit PNG is shown through the browser's 8-bit
+decoder), and `raw_image` for colour too (logs written before PNG colour).
 
 Frames: `base` (the robot's), `camera_color_optical_frame`,
 `camera_depth_optical_frame`. Times are nanoseconds since the epoch.
@@ -14,8 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
+import fpng
 import numpy as np
-from foxglove.messages import (Color, Duration, FrameTransform, LinePrimitive, LinePrimitiveLineType, Log, LogLevel,
+from foxglove.messages import (Color, CompressedImage, Duration, FrameTransform, LinePrimitive, LinePrimitiveLineType, Log, LogLevel,
                                Point3, Pose, Quaternion, RawImage, SceneEntity, SceneUpdate, Timestamp, Vector3)
 from scipy.spatial.transform import Rotation
 
@@ -75,6 +80,24 @@ def raw_image(log_time_ns: int, frame_id: str, image: np.ndarray) -> RawImage:
     height, width = image.shape[:2]
     return RawImage(timestamp=timestamp(log_time_ns), frame_id=frame_id, width=width, height=height,
                     encoding=encoding, step=step, data=data)
+
+
+def png_bgr8(color_bgr: np.ndarray) -> bytes:
+    """A (H, W, 3) uint8 BGR image as an 8-bit RGB PNG (fpng); `cv2.imdecode` gives the same BGR bytes back."""
+    encoding, _ = image_encoding(color_bgr)
+    if encoding != "bgr8":
+        raise ValueError(f"a PNG colour image must be (H, W, 3) uint8, got {color_bgr.shape} {color_bgr.dtype}")
+    if color_bgr.size == 0:
+        raise ValueError(f"a PNG colour image needs at least one pixel, got {color_bgr.shape}")
+    png = fpng.from_ndarray(cv2.cvtColor(np.ascontiguousarray(color_bgr), cv2.COLOR_BGR2RGB))
+    if not png:  # fpng says it could not encode by returning nothing
+        raise ValueError(f"fpng could not encode a {color_bgr.shape[1]}x{color_bgr.shape[0]} image")
+    return png
+
+
+def png_image(log_time_ns: int, frame_id: str, png: bytes) -> CompressedImage:
+    """A colour image already encoded by `png_bgr8`, as Foxglove's CompressedImage."""
+    return CompressedImage(timestamp=timestamp(log_time_ns), frame_id=frame_id, data=png, format="png")
 
 
 def rotation_to_quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:

@@ -10,16 +10,21 @@ The file it writes is plain MCAP (header, schemas, channels, chunks with their
 message indexes, data end with the data-section CRC, a summary with schemas,
 channels, statistics and chunk indexes, footer with the summary CRC), so
 Foxglove and the mcap tools read it.
+
+A message may be marked as already compressed (format 2's PNG colour): zstd
+gains nothing on it and would cost about 0.5 ms a frame, so it goes into a
+chunk of its own that is stored uncompressed (compression ""). A chunk holds
+consecutive messages only, so the file's order stays the log's order.
 """
 
 from __future__ import annotations
 
 import struct
-import zlib
 from collections import defaultdict
 from typing import BinaryIO
 
 import zstandard
+from isal.isal_zlib import crc32  # ISA-L's: 10x zlib's speed here, the same CRC-32, without the GIL
 from mcap.opcode import Opcode
 
 from cell.joblog.scan import MAGIC
@@ -55,6 +60,7 @@ class ChunkWriter:
         self._write(_record(Opcode.HEADER, _string("") + _string(library)))
 
     def _reset_chunk(self) -> None:
+        self._compress = True  # whether the chunk in progress is zstd-compressed
         self._pieces: list[bytes] = []
         self._size = 0
         self._index: dict[int, list[tuple[int, int]]] = defaultdict(list)
@@ -62,7 +68,7 @@ class ChunkWriter:
 
     def _write(self, data: bytes) -> None:
         self._stream.write(data)
-        self._data_crc = zlib.crc32(data, self._data_crc)
+        self._data_crc = crc32(data, self._data_crc)
         self._offset += len(data)
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -81,7 +87,9 @@ class ChunkWriter:
         self._write(record)
         return self._channels
 
-    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None:
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int,
+                    compress: bool = True) -> None:
+        """`compress=False`: `data` is compressed already; it goes into an uncompressed chunk."""
         head = struct.pack("<BQHIQQ", Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time, publish_time)
         self._counts[channel_id] += 1
         if not self._chunked:
@@ -90,6 +98,9 @@ class ChunkWriter:
             self._start_ns = log_time if self._start_ns is None else min(self._start_ns, log_time)
             self._end_ns = max(self._end_ns, log_time)
             return
+        if self._pieces and compress != self._compress:
+            self._close_chunk()
+        self._compress = compress
         self._index[channel_id].append((log_time, self._size))
         self._pieces += (head, data)
         self._size += len(head) + len(data)
@@ -104,9 +115,8 @@ class ChunkWriter:
 
     def _close_chunk(self) -> None:
         records = b"".join(self._pieces)
-        crc = zlib.crc32(records)
-        data = self._compressor.compress(records)
-        compression = "zstd"
+        crc = crc32(records)
+        data, compression = (self._compressor.compress(records), "zstd") if self._compress else (records, "")
         start, end = self._chunk_start, self._chunk_end
         head = struct.pack("<QQQI", start, end, len(records), crc) + _string(compression) + struct.pack("<Q", len(data))
         chunk_offset = self._offset
@@ -141,6 +151,6 @@ class ChunkWriter:
                              + struct.pack("<I", len(counts)) + counts)
         summary = b"".join(self._definitions) + statistics + b"".join(self._chunk_indexes)
         footer_head = struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, 0)
-        crc = zlib.crc32(footer_head, zlib.crc32(summary))
+        crc = crc32(footer_head, crc32(summary))
         self._stream.write(summary + footer_head + struct.pack("<I", crc) + MAGIC)
         self._stream.flush()

@@ -13,9 +13,11 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from google.protobuf.message import DecodeError
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
@@ -82,13 +84,13 @@ def load_payload(payload: bytes) -> Fields:
     return fields
 
 
-#: Format 2's protobuf channels and the message class each record is parsed with.
-_PROTOBUF = {ch.TF: FrameTransform, ch.COLOR: RawImage, ch.DEPTH: RawImage, ch.SHAPE_LINE: SceneUpdate, ch.EVENTS: Log}
+#: Format 2's protobuf schemas and the message class each record is parsed with.
+_PROTOBUF = {cls.DESCRIPTOR.full_name: cls for cls in (FrameTransform, RawImage, CompressedImage, SceneUpdate, Log)}
 
 
-def load_message(topic: str, payload: bytes):
-    """A format 2 protobuf record, parsed (protobuf skips unknown fields; nothing is executed)."""
-    message = _PROTOBUF[topic]()
+def load_message(schema_name: str, payload: bytes):
+    """A format 2 protobuf record of its channel's schema, parsed (protobuf skips unknown fields; nothing is executed)."""
+    message = _PROTOBUF[schema_name]()
     try:
         message.ParseFromString(payload)
     except DecodeError as exc:
@@ -105,11 +107,44 @@ def frame_index_of(topic: str, fields: Fields) -> int | None:
     return None
 
 
-def decode_image(topic: str, fields: Fields | RawImage) -> np.ndarray:
+#: PNG's signature and the IHDR chunk's head (length 13): every PNG starts with these 16 bytes.
+_PNG_HEAD = b"\x89PNG\r\n\x1a\n" + bytes((0, 0, 0, 13)) + b"IHDR"
+
+
+def decode_png_color(message: CompressedImage) -> np.ndarray:
+    """Format 2's /camera/color: an 8-bit RGB PNG, as the (H, W, 3) uint8 BGR image it was made from.
+
+    Its header is checked before anything is decoded, so a record cannot make the
+    reader allocate more than a camera image; the decoder checks the PNG's own CRCs.
+    """
+    if message.format != "png":
+        raise ContentError(f"payload.format: expected 'png' on {ch.COLOR}, got {message.format[:20]!r}")
+    data = message.data
+    if len(data) < 33 or data[:16] != _PNG_HEAD:
+        raise ContentError("payload.data: not a PNG")
+    width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    bit_depth, colour_type = data[24], data[25]
+    if not (1 <= width <= MAX_IMAGE_SIDE_PX and 1 <= height <= MAX_IMAGE_SIDE_PX):
+        raise ContentError(f"payload: a {width}x{height} image is not one a camera streams")
+    if (bit_depth, colour_type) != (8, 2):
+        raise ContentError(f"payload.data: a PNG of bit depth {bit_depth}, colour type {colour_type}; "
+                           f"{ch.COLOR} holds 8-bit RGB (colour type 2)")
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None or image.shape != (height, width, 3) or image.dtype != np.uint8:
+        raise ContentError("payload.data: the PNG does not decode (damaged)")
+    return image
+
+
+def decode_image(topic: str, fields: Fields | RawImage | CompressedImage) -> np.ndarray:
     """A /camera/color (H, W, 3) uint8 or /camera/depth (H, W) uint16 image, writable.
 
-    `fields`: format 1's JSON (data in base64) or format 2's protobuf RawImage (data as bytes).
+    `fields`: format 1's JSON (data in base64), format 2's protobuf RawImage (data as
+    bytes) or, for colour, its CompressedImage (a PNG).
     """
+    if isinstance(fields, CompressedImage):
+        if topic != ch.COLOR:
+            raise ContentError(f"a compressed image on {topic}, which holds raw images only")
+        return decode_png_color(fields)
     encoding, dtype, channels = _IMAGE_ENCODINGS[topic]
     if isinstance(fields, RawImage):
         got, width, height, got_step, raw = fields.encoding, fields.width, fields.height, fields.step, fields.data

@@ -18,12 +18,12 @@ it never interprets a payload.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import zstandard
+from isal.isal_zlib import crc32  # ISA-L's: 10x zlib's speed here, the same CRC-32, without the GIL
 from mcap.opcode import Opcode
 
 from cell.joblog.errors import LogReadError
@@ -92,6 +92,7 @@ class RawMessage:
     publish_time_ns: int
     payload: bytes
     offset: int  # byte offset of the record, or of the chunk that holds it
+    schema_name: str = ""  # its channel's schema (format 2's colour: CompressedImage, or RawImage in older logs)
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ class Scan:
 
     def _scan(self) -> Iterator[RawMessage]:
         offset = len(MAGIC)
-        crc = zlib.crc32(MAGIC)
+        crc = crc32(MAGIC)
         first = True
         while True:
             record = self._read_record(offset)
@@ -183,7 +184,7 @@ class Scan:
                     self._data_end(body, offset, crc)
                     self._summary(offset + _PREFIX + len(body))
                     return
-                crc = zlib.crc32(body, zlib.crc32(struct.pack("<BQ", opcode, len(body)), crc))
+                crc = crc32(body, crc32(struct.pack("<BQ", opcode, len(body)), crc))
                 if opcode == Opcode.HEADER:
                     self._header(body)
                 elif opcode == Opcode.CHUNK:
@@ -242,7 +243,8 @@ class Scan:
         if info is None:
             self._problem("corrupt", offset, f"a message at byte {offset} names channel {channel_id}, which the file never declares")
             return None
-        message = RawMessage(self._count, info.topic, channel_id, sequence, log_time, publish_time, payload, offset)
+        message = RawMessage(self._count, info.topic, channel_id, sequence, log_time, publish_time, payload, offset,
+                             info.schema_name)
         self._count += 1
         return message
 
@@ -257,7 +259,7 @@ class Scan:
         except _Malformed as exc:
             self._problem("corrupt", offset, f"chunk at byte {offset}: {exc}")
             return
-        if zlib.crc32(records) != crc:
+        if crc32(records) != crc:
             self._problem("corrupt", offset, f"chunk at byte {offset}: its records do not match its CRC")
             return
         inner = _Cursor(records, f"chunk at byte {offset}")
@@ -301,7 +303,7 @@ class Scan:
             if opcode not in _SUMMARY:
                 self._problem("malformed", offset, f"record at byte {offset}: opcode 0x{opcode:02x} in the summary section")
                 return
-            crc = zlib.crc32(body, zlib.crc32(struct.pack("<BQ", opcode, len(body)), crc))
+            crc = crc32(body, crc32(struct.pack("<BQ", opcode, len(body)), crc))
             offset += _PREFIX + len(body)
 
     def _footer(self, body: bytes, offset: int, summary_start: int, crc: int) -> None:
@@ -309,7 +311,7 @@ class Scan:
             self._problem("malformed", offset, f"the footer at byte {offset} has {len(body)} bytes, not 20")
             return
         stored_start, offset_start, stored_crc = struct.unpack("<QQI", body)
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, stored_start, offset_start), crc)
+        crc = crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, stored_start, offset_start), crc)
         if stored_start not in (0, summary_start) or stored_crc != crc:
             self._problem("corrupt", offset, "the summary section does not match the footer's CRC")
         closing = self._file.read(len(MAGIC) + 1)

@@ -44,11 +44,12 @@ def channel_fault(info: ChannelInfo, version: int) -> str | None:
     channel's is the Foxglove SDK's descriptor, which may differ between SDK
     versions while meaning the same: the reader parses with its own classes.
     """
-    spec = ch.FORMATS[version].get(info.topic)
-    if spec is None:
+    specs = ch.accepted(version, info.topic)
+    if not specs:
         return f"channel {info.topic!r} is not a job-log channel of format {version}"
-    if (info.message_encoding, info.schema_encoding, info.schema_name) != (spec.message_encoding, spec.schema_encoding,
-                                                                           spec.schema_name):
+    declared = (info.message_encoding, info.schema_encoding, info.schema_name)
+    spec = next((s for s in specs if (s.message_encoding, s.schema_encoding, s.schema_name) == declared), None)
+    if spec is None:
         return f"channel {info.topic!r} is declared as {info.schema_name!r} in {info.message_encoding!r}, not as the format says"
     if spec.chained and info.schema_data != spec.schema_bytes:
         return f"the schema of channel {info.topic!r} differs from format {version}'s"
@@ -84,7 +85,8 @@ def read_record(raw: RawMessage, version: int) -> Record:
     payload_sha = hashlib.sha256(raw.payload).digest()
     spec = ch.FORMATS[version].get(raw.topic)
     if spec is not None and spec.native:
-        return Record(raw, version, message=load_message(raw.topic, raw.payload), payload_sha256=payload_sha)
+        return Record(raw, version, message=load_message(raw.schema_name or spec.schema_name, raw.payload),
+                      payload_sha256=payload_sha)
     return Record(raw, version, fields=load_payload(raw.payload), payload_sha256=payload_sha)
 
 

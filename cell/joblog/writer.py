@@ -1,14 +1,17 @@
 """JobLogWriter: one MCAP file per job, hash-chained, flushed per frame, written off the control loop.
 
-The caller's thread only turns values into small JSON or Foxglove messages and
-copies the image bytes (well under a millisecond for 848x480); a background
-thread serializes, extends the hash chain, compresses and writes. That thread
-is the only one that touches the MCAP writer and the file, so records keep the
-order in which they were submitted. In format 2 (the default) its heavy work,
-sha256, CRC-32 and zstd level 1 over each frame's chunk, runs in native code
-that releases the GIL, so the control loop's thread keeps running meanwhile;
-format 1 (base64 inside JSON, zstd level 3) is kept for comparison and for
-tests of the reader's format 1 path.
+The caller's thread only checks the values and queues them with the time
+they were written (a few microseconds a record: no copy, no encoding); a
+background thread builds the JSON and Foxglove messages, encodes the colour
+image as PNG, serializes, extends the hash chain, compresses and writes. That
+thread is the only one that touches the MCAP writer and the file, so records
+keep the order in which they were submitted. The values handed over must not
+change afterwards: the camera delivers new arrays each frame and the tracker
+new shapes. In format 2 (the default) the heavy work, the PNG (fpng), sha256,
+CRC-32 (ISA-L) and zstd level 1 over the rest of each frame, runs in native
+code that releases the GIL, so the control loop's thread keeps running
+meanwhile; format 1 (base64 inside JSON, zstd level 3) is kept for comparison
+and for tests of the reader's format 1 path.
 
 Crash tolerance: `flush()` closes the current MCAP chunk (one chunk per frame)
 and hands it to the operating system; a process killed with SIGKILL leaves
@@ -28,9 +31,10 @@ import queue
 import shutil
 import threading
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
@@ -54,12 +58,17 @@ COMPRESSIONS = ("zstd", "none")
 
 @dataclass(frozen=True)
 class _Record:
+    """One record to write; its content is built on the writer's thread (`build`), not the caller's."""
+
     channel_id: int
     topic: str
     log_time_ns: int
-    content: bytes  # a JSON object without seq/prev/data
+    content: bytes = b""  # a JSON object without seq/prev/data
     data: bytes | None = None  # raw bytes for a base64 `data` field (images, format 1)
     message: object | None = None  # a foxglove.messages object (Foxglove channels, format 2)
+    #: called on the writer's thread: a JSON dict (content), (dict, data) for format 1's images, or a message
+    build: Callable[[], Any] | None = None
+    compressed: bool = False  # the payload is compressed already (format 2's PNG colour): no zstd over it
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,9 @@ class _End:
 FORMATS = tuple(ch.FORMATS)
 #: zstd level of format 2's chunks: level 3 costs 3x the CPU for 6 % fewer bytes (bench/codecs.py)
 ZSTD_LEVEL = 1
+#: format 2's colour: "png" (foxglove.CompressedImage, lossless) or "raw" (bgr8 RawImage, as format 2 logs
+#: were written before PNG colour; the reader takes both)
+COLOR_CODECS = ("png", "raw")
 
 
 def library(log_format: int = ch.FORMAT_VERSION) -> str:
@@ -92,11 +104,17 @@ def library(log_format: int = ch.FORMAT_VERSION) -> str:
 LIBRARY = library(1)
 
 
-def register_channels(mcap_writer, log_format: int = 1) -> dict[str, int]:
-    """Declare every channel of the format on a started MCAP writer; returns topic -> channel id."""
+def register_channels(mcap_writer, log_format: int = 1, raw_color: bool = False) -> dict[str, int]:
+    """Declare every channel of the format on a started MCAP writer; returns topic -> channel id.
+
+    `raw_color`: format 2's colour as the bgr8 RawImage it was before PNG colour.
+    """
     schema_ids: dict[tuple[str, bytes], int] = {}
     ids = {}
-    for spec in ch.FORMATS[log_format].values():
+    specs = dict(ch.FORMATS[log_format])
+    if raw_color and ch.COLOR in ch.ALTERNATIVES.get(log_format, {}):
+        specs[ch.COLOR] = ch.ALTERNATIVES[log_format][ch.COLOR]
+    for spec in specs.values():
         key = (spec.schema_name, spec.schema_bytes)
         if key not in schema_ids:
             schema_ids[key] = mcap_writer.register_schema(spec.schema_name, spec.schema_encoding, spec.schema_bytes)
@@ -119,19 +137,24 @@ class JobLogWriter:
     by the next call.
 
     `compression`: "zstd" (default) compresses each frame's chunk losslessly;
-    "none" writes records unchunked. `log_format`: 2 (default: images as bytes in Foxglove's
-    protobuf RawImage, docs/log-format.md) or 1 (images as base64 in JSON).
-    `cpu_s` is the CPU time the writer's thread has spent so far.
+    "none" writes records unchunked. `log_format`: 2 (default: Foxglove's protobuf
+    messages, colour a PNG CompressedImage, depth a RawImage; docs/log-format.md) or 1
+    (images as base64 in JSON). `color_codec` (format 2): "png" (default) or "raw"
+    (bgr8 RawImage). `cpu_s` is the CPU time the writer's thread has spent so far.
     """
 
     def __init__(self, path: str | Path, job_path: str | Path, job_text: str, *,
-                 compression: str = "zstd", min_free_bytes: int = 64 * 2**20, log_format: int = ch.FORMAT_VERSION):
+                 compression: str = "zstd", min_free_bytes: int = 64 * 2**20, log_format: int = ch.FORMAT_VERSION,
+                 color_codec: str = "png"):
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {COMPRESSIONS}, not {compression!r}")
         if log_format not in FORMATS:
             raise ValueError(f"log_format must be one of {FORMATS}, not {log_format!r}")
+        if color_codec not in COLOR_CODECS:
+            raise ValueError(f"color_codec must be one of {COLOR_CODECS}, not {color_codec!r}")
         self.path = Path(path)
         self.log_format = log_format
+        self.color_codec = color_codec if log_format == 2 else "raw"
         self.cpu_s = 0.0
         self._file = self._open(min_free_bytes)
         self._t0_wall_ns, self._t0_mono_ns = time.time_ns(), time.monotonic_ns()
@@ -150,7 +173,7 @@ class JobLogWriter:
             else:
                 self._mcap = ChunkWriter(self._file, library(log_format), zstd_level=ZSTD_LEVEL,
                                          chunked=compression == "zstd")
-            self._channel_ids = register_channels(self._mcap, log_format)
+            self._channel_ids = register_channels(self._mcap, log_format, raw_color=self.color_codec == "raw")
         except OSError as exc:
             self._file.close()
             raise LogWriteError(self.path, exc.strerror or str(exc)) from None
@@ -220,16 +243,18 @@ class JobLogWriter:
         self._check()
         self._queue.put(item)
 
-    def _submit(self, topic: str, content: dict[str, Any], data: bytes | None = None, log_time_ns: int | None = None) -> None:
+    def _submit(self, topic: str, content: dict[str, Any], log_time_ns: int | None = None) -> None:
+        """A JSON record whose content is ready (small, made on the caller's thread)."""
         log_time_ns = self._now_ns() if log_time_ns is None else log_time_ns
-        self._put(_Record(self._channel_ids[topic], topic, log_time_ns, _json(content), data))
+        self._put(_Record(self._channel_ids[topic], topic, log_time_ns, _json(content)))
+
+    def _later(self, topic: str, log_time_ns: int, build: Callable[[], Any], compressed: bool = False) -> None:
+        """A record built on the writer's thread by `build()` (see _Record.build)."""
+        self._put(_Record(self._channel_ids[topic], topic, log_time_ns, build=build, compressed=compressed))
 
     def _view(self, topic: str, log_time_ns: int, native, as_json) -> None:
         """A record of a Foxglove channel: `native()` (a foxglove message) in format 2, `as_json()` in format 1."""
-        if self.log_format == 1:
-            self._submit(topic, as_json(), log_time_ns=log_time_ns)
-        else:
-            self._put(_Record(self._channel_ids[topic], topic, log_time_ns, b"", message=native()))
+        self._later(topic, log_time_ns, as_json if self.log_format == 1 else native)
 
     def _transform(self, now: int, parent: str, child: str, rotation: np.ndarray, translation: np.ndarray) -> None:
         self._view(ch.TF, now, lambda: foxglove.frame_transform(now, parent, child, rotation, translation),
@@ -243,8 +268,13 @@ class JobLogWriter:
         if np.isfinite(cam_to_base).all():  # a transform with NaN means nothing to Foxglove (and is not JSON)
             self._transform(now, foxglove.BASE_FRAME, foxglove.COLOR_FRAME, cam_to_base[:3, :3], cam_to_base[:3, 3])
 
-    def write_frame(self, frame: Frame) -> None:
-        """The frame's metadata and both images exactly as delivered (bgr8, 16UC1)."""
+    def write_frame(self, frame: Frame) -> Future | None:
+        """The frame's metadata and both images, lossless (format 2: colour PNG, depth 16UC1; format 1: raw).
+
+        The images are read on the writer's thread: they must not change after the
+        call. Returns, for a PNG colour log, a Future of the PNG bytes the log holds
+        (a live view sends the same bytes instead of encoding again), else None.
+        """
         color = np.asarray(frame.color_bgr)
         depth = np.asarray(frame.depth_z16)
         if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != 3:
@@ -252,42 +282,49 @@ class JobLogWriter:
         if depth.dtype != np.uint16 or depth.ndim != 2:
             raise ValueError(f"frame {frame.index}: depth_z16 must be (h, w) uint16, got {depth.shape} {depth.dtype}")
         now = self._now_ns()
-        self._submit(ch.FRAME, encode_frame_meta(frame), log_time_ns=now)
+        self._later(ch.FRAME, now, lambda: encode_frame_meta(frame))
         rotation = np.asarray(frame.depth_to_color.rotation, dtype=np.float64)
         translation = np.asarray(frame.depth_to_color.translation_m, dtype=np.float64)
         key = (rotation.tobytes(), translation.tobytes())
         if key != self._depth_to_color and np.isfinite(rotation).all() and np.isfinite(translation).all():
             self._transform(now, foxglove.COLOR_FRAME, foxglove.DEPTH_FRAME, rotation, translation)
             self._depth_to_color = key
-        # tobytes() copies: the camera may reuse its buffers once this call returns.
         depth_frame = foxglove.COLOR_FRAME if frame.depth_aligned else foxglove.DEPTH_FRAME
+        index, png = int(frame.index), None
+        if self.color_codec == "png":
+            png = Future()
+            self._later(ch.COLOR, now, lambda: _png_message(now, color, png), compressed=True)
         for topic, frame_id, image in ((ch.COLOR, foxglove.COLOR_FRAME, color), (ch.DEPTH, depth_frame, depth)):
+            if topic == ch.COLOR and png is not None:
+                continue
             if self.log_format == 1:
-                self._submit(topic, foxglove_json.raw_image(now, frame_id, image, frame.index),
-                             np.ascontiguousarray(image, dtype=image.dtype.newbyteorder("<")).tobytes(), log_time_ns=now)
+                self._later(topic, now, lambda f=frame_id, i=image: (
+                    foxglove_json.raw_image(now, f, i, index),
+                    np.ascontiguousarray(i, dtype=i.dtype.newbyteorder("<")).tobytes()))
             else:
-                self._put(_Record(self._channel_ids[topic], topic, now, b"",
-                                  message=foxglove.raw_image(now, frame_id, image)))
-        self._last_frame_index = int(frame.index)
+                self._later(topic, now, lambda f=frame_id, i=image: foxglove.raw_image(now, f, i))
+        self._last_frame_index = index
+        return png
 
     def write_gripper(self, reply: GripperReply, frame_index: int | None = None) -> None:
         """A GRIPPERS reply; it belongs to `frame_index`, by default the last frame written."""
         index = self._last_frame_index if frame_index is None else int(frame_index)
         if index is None:
             raise ValueError("write_gripper: no frame written yet, so the reply needs an explicit frame_index")
-        self._submit(ch.GRIPPERS, encode_gripper(reply, index))
+        self._later(ch.GRIPPERS, self._now_ns(), lambda: encode_gripper(reply, index))
 
     def write_shape(self, shape: Shape) -> None:
         """The tracker's output (every field, exactly) and its centreline for Foxglove's 3D panel."""
         now = self._now_ns()
-        self._submit(ch.SHAPE, encode_shape(shape), log_time_ns=now)
+        self._later(ch.SHAPE, now, lambda: encode_shape(shape))
         self._view(ch.SHAPE_LINE, now, lambda: foxglove.shape_line(now, shape.status, shape.points_base_m),
                    lambda: foxglove_json.shape_line(now, shape.status, shape.points_base_m, shape.frame_index))
 
     def write_truth(self, frame_index: int, centreline_base_m, centreline_cam_m) -> None:
         """The simulated cell's true centreline for a frame (base and camera frames, m)."""
-        self._submit(ch.TRUTH, encode_truth(Truth(int(frame_index), np.asarray(centreline_base_m, dtype=np.float64),
-                                                  np.asarray(centreline_cam_m, dtype=np.float64))))
+        truth = Truth(int(frame_index), np.array(centreline_base_m, dtype=np.float64),
+                      np.array(centreline_cam_m, dtype=np.float64))
+        self._later(ch.TRUTH, self._now_ns(), lambda: encode_truth(truth))
 
     def write_transition(self, source: str, dest: str, trigger: str) -> None:
         """A supervisor state change; flushed at once, so the last state survives a crash."""
@@ -413,13 +450,19 @@ class JobLogWriter:
             self._append(_Record(self._channel_ids[ch.CHAIN], ch.CHAIN, log_time_ns, _json({"covers": covers})))
 
     def _append(self, record: _Record) -> None:
+        if record.build is not None:
+            record = _built(record)
         if record.message is not None:
             payload = record.message.encode()
         else:
             data_b64 = None if record.data is None else base64.b64encode(record.data)
             payload = assemble(self._seq, self._chain, record.content, data_b64)
-        self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
-                               publish_time=record.log_time_ns, sequence=self._seq)
+        if self.log_format == 1:
+            self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
+                                   publish_time=record.log_time_ns, sequence=self._seq)
+        else:
+            self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
+                                   publish_time=record.log_time_ns, sequence=self._seq, compress=not record.compressed)
         self._last_log_time_ns = record.log_time_ns
         if self.log_format == 1:
             self._chain = link(self._chain, record.topic, self._seq, record.log_time_ns, record.log_time_ns, payload)
@@ -429,3 +472,24 @@ class JobLogWriter:
             if record.message is not None:
                 self._covers.append([self._seq, digest.hex()])
         self._seq += 1
+
+
+def _built(record: _Record) -> _Record:
+    """The record with its content built (on the writer's thread)."""
+    value = record.build()
+    if isinstance(value, dict):
+        return _Record(record.channel_id, record.topic, record.log_time_ns, _json(value), compressed=record.compressed)
+    if isinstance(value, tuple):  # format 1's image: its JSON and the bytes that go into it as base64
+        return _Record(record.channel_id, record.topic, record.log_time_ns, _json(value[0]), data=value[1])
+    return _Record(record.channel_id, record.topic, record.log_time_ns, message=value, compressed=record.compressed)
+
+
+def _png_message(log_time_ns: int, color_bgr: np.ndarray, result: Future):
+    """Format 2's colour record: the PNG, also handed to whoever waits on `result` (the live view)."""
+    try:
+        png = foxglove.png_bgr8(color_bgr)
+    except Exception as exc:
+        result.set_exception(exc)
+        raise
+    result.set_result(png)
+    return foxglove.png_image(log_time_ns, foxglove.COLOR_FRAME, png)

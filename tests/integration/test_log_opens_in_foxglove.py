@@ -3,7 +3,7 @@
 The schemas are those of the npm package @foxglove/schemas 2.1.0 (tests/data/foxglove_schemas,
 MIT). Format 2's protobuf messages are read as Foxglove reads them: decoded with the schema the file
 stores, then mapped to Foxglove's JSON form (times as {sec, nsec}, bytes as base64, enums as
-numbers, every field present). Format 1's JSON messages (the same job converted) are checked as
+numbers, every field present); the colour, a PNG CompressedImage, is also decoded by libpng. Format 1's JSON messages (the same job converted) are checked as
 they are.
 """
 
@@ -13,6 +13,7 @@ import base64
 import json
 from pathlib import Path
 
+import cv2
 import jsonschema
 import numpy as np
 import pytest
@@ -27,8 +28,12 @@ from cell.joblog.convert import convert
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMAS = ROOT / "tests" / "data" / "foxglove_schemas"
+#: format 1's Foxglove channels and their schemas; format 2's colour is a PNG CompressedImage
 FOXGLOVE_TOPICS = {ch.TF: "FrameTransform", ch.COLOR: "RawImage", ch.DEPTH: "RawImage",
                    ch.SHAPE_LINE: "SceneUpdate", ch.EVENTS: "Log"}
+FOXGLOVE_TOPICS_V2 = {**FOXGLOVE_TOPICS, ch.COLOR: "CompressedImage"}
+#: the formats Foxglove's Image panel decodes from a CompressedImage (its schema's description)
+FOXGLOVE_IMAGE_FORMATS = ("jpeg", "png", "webp", "avif")
 _TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
 
 
@@ -46,9 +51,9 @@ def foxglove_json(message) -> dict:
     return out
 
 
-def validators() -> dict:
+def validators(topics: dict[str, str] = FOXGLOVE_TOPICS) -> dict:
     return {topic: jsonschema.Draft202012Validator(json.loads((SCHEMAS / f"{name}.json").read_text()))
-            for topic, name in FOXGLOVE_TOPICS.items()}
+            for topic, name in topics.items()}
 
 
 @pytest.fixture(scope="module")
@@ -62,13 +67,16 @@ def run_log(tmp_path_factory) -> Path:
 
 
 def test_every_foxglove_message_of_a_format_2_log_validates(run_log: Path) -> None:
-    checks = validators()
+    checks = validators(FOXGLOVE_TOPICS_V2)
     seen: dict[str, int] = {}
     with open(run_log, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, _, message in reader.iter_decoded_messages(topics=list(FOXGLOVE_TOPICS)):
+        for schema, channel, _, message in reader.iter_decoded_messages(topics=list(FOXGLOVE_TOPICS_V2)):
+            assert schema.name == f"foxglove.{FOXGLOVE_TOPICS_V2[channel.topic]}"
             errors = [e.message for e in checks[channel.topic].iter_errors(foxglove_json(message))]
             assert not errors, (channel.topic, errors[:3])
+            if channel.topic == ch.COLOR:
+                assert message.format == "png" and message.format in FOXGLOVE_IMAGE_FORMATS
             seen[channel.topic] = seen.get(channel.topic, 0) + 1
     frames = len(read_log(run_log).frames)
     assert frames >= 5 and seen[ch.COLOR] == seen[ch.DEPTH] == seen[ch.SHAPE_LINE] == frames
@@ -82,8 +90,10 @@ def test_the_line_and_images_foxglove_shows_are_the_logged_values(run_log: Path)
         decoded = [(c.topic, m) for _, c, _, m in reader.iter_decoded_messages(topics=[ch.COLOR, ch.SHAPE_LINE])]
     images = [m for t, m in decoded if t == ch.COLOR]
     lines = [m for t, m in decoded if t == ch.SHAPE_LINE]
-    for frame, image in zip(contents.frames, images):
-        assert image.data == frame.color_bgr.tobytes()
+    assert len(images) == len(contents.frames) >= 5
+    for frame, image in zip(contents.frames, images):  # the PNG as a standard decoder (libpng) reads it
+        decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert decoded.shape == frame.color_bgr.shape and decoded.tobytes() == frame.color_bgr.tobytes()
     for index, line in zip(sorted(contents.shapes), lines):
         shape = contents.shapes[index]
         (entity,) = line.entities

@@ -91,15 +91,20 @@ class Written:
 
 #: Both formats the reader reads; tests of the reader and the audit run on each.
 FORMATS = (1, 2)
+#: (log format, format 2's colour codec) of every kind of log the reader takes
+VARIANTS = ((1, "raw"), (2, "png"), (2, "raw"))
 
 
 def write_log(path: Path, frames: int = 4, compression: str = "zstd", seal: bool = True,
               size: tuple[int, int] = (48, 64), job_path: str = "jobs/synthetic.yaml",
-              job_text: str = JOB_TEXT, log_format: int = 2) -> Written:
-    """A job log as the supervisor writes one: calibration, then frame, reply, shape per frame."""
+              job_text: str = JOB_TEXT, log_format: int = 2, color_codec: str = "png") -> Written:
+    """A job log as the supervisor writes one: calibration, then frame, reply, shape per frame.
+
+    `color_codec="raw"`: format 2 as written before its colour became a PNG.
+    """
     written = Written(Path(path))
     writer = JobLogWriter(path, job_path, job_text, compression=compression, min_free_bytes=0,
-                          log_format=log_format)
+                          log_format=log_format, color_codec=color_codec)
     writer.write_transition("idle", "calibrating", "start")
     writer.write_calibration(make_calibration())
     writer.write_transition("calibrating", "tracking", "calibrated")

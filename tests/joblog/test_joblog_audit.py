@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import struct
 from dataclasses import replace
 from pathlib import Path
@@ -76,9 +77,11 @@ def test_a_byte_flipped_in_an_uncompressed_file_is_named(tmp_path: Path) -> None
     assert any(f.kind == "corrupt" and "data section" in f.text for f in report.findings)
 
 
-def test_a_byte_flipped_in_a_compressed_chunk_names_the_chunk_and_its_records(log: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("topic", [ch.DEPTH, ch.COLOR])  # format 2: a zstd chunk, and the PNG's own stored chunk
+def test_a_byte_flipped_in_a_compressed_chunk_names_the_chunk_and_its_records(log: Path, tmp_path: Path,
+                                                                              topic: str) -> None:
     messages = raw_messages(log)
-    victim = nth(messages, ch.COLOR, 2)
+    victim = nth(messages, topic, 2)
     data = bytearray(log.read_bytes())
     data[victim.offset + 200] ^= 0x40
     (tmp_path / "c.mcap").write_bytes(bytes(data))
@@ -86,7 +89,8 @@ def test_a_byte_flipped_in_a_compressed_chunk_names_the_chunk_and_its_records(lo
     corrupt = [f for f in report.findings if f.kind == "corrupt"]
     assert any(f"byte {victim.offset}" in f.text for f in corrupt), report.format_report()
     lost = [f for f in corrupt if "unreadable" in f.text]
-    assert lost and f"sequences {messages[[m.offset for m in messages].index(victim.offset)].index}" in lost[0].text
+    first = messages[[m.offset for m in messages].index(victim.offset)].index
+    assert lost and re.search(rf"sequences? {first}\b", lost[0].text), lost
     assert "removed" not in kinds(report)
 
 

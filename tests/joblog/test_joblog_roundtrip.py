@@ -12,6 +12,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from google.protobuf.json_format import MessageToDict
@@ -22,7 +23,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from cell.joblog import LogWriteError, read_log
 from cell.joblog import channels as ch
 from cell.joblog.writer import JobLogWriter
-from joblog_builders import FORMATS, JOB_TEXT, make_calibration, make_frame, make_reply, make_shape, write_log
+from joblog_builders import FORMATS, JOB_TEXT, VARIANTS, make_calibration, make_frame, make_reply, make_shape, write_log
 
 
 def same_array(a: np.ndarray, b: np.ndarray) -> bool:
@@ -43,10 +44,11 @@ def assert_same_shape(read, wrote) -> None:
     assert all(same_float(read.latency_ms[k], wrote.latency_ms[k]) for k in wrote.latency_ms)
 
 
-@pytest.mark.parametrize("log_format", FORMATS)
+@pytest.mark.parametrize("log_format, color_codec", VARIANTS)
 @pytest.mark.parametrize("compression", ["zstd", "none"])
-def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: int) -> None:
-    written = write_log(tmp_path / "job.mcap", frames=8, compression=compression, log_format=log_format)
+def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: int, color_codec: str) -> None:
+    written = write_log(tmp_path / "job.mcap", frames=8, compression=compression, log_format=log_format,
+                        color_codec=color_codec)
     log = read_log(written.path)
     assert not log.truncated and log.cut is None
     assert log.job_text == JOB_TEXT and log.job_path == "jobs/synthetic.yaml"
@@ -87,14 +89,16 @@ def test_special_floats_keep_their_bits(tmp_path: Path) -> None:
     assert_same_shape(read_log(tmp_path / "f.mcap").shapes[0], shape)
 
 
-def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path) -> None:
+@pytest.mark.parametrize("color_codec", ["png", "raw"])
+def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path, color_codec: str) -> None:
     """mcap's reader with mcap-protobuf-support decodes the images with the schemas stored in the file."""
-    written = write_log(tmp_path / "job.mcap", frames=3)
+    written = write_log(tmp_path / "job.mcap", frames=3, color_codec=color_codec)
     with open(written.path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        assert names[ch.COLOR] == names[ch.DEPTH] == "foxglove.RawImage"
+        assert names[ch.COLOR] == ("foxglove.CompressedImage" if color_codec == "png" else "foxglove.RawImage")
+        assert names[ch.DEPTH] == "foxglove.RawImage"
         assert names[ch.TF] == "foxglove.FrameTransform" and names[ch.SHAPE_LINE] == "foxglove.SceneUpdate"
         assert names[ch.EVENTS] == "foxglove.Log"
         native = {ch.COLOR, ch.DEPTH, ch.TF, ch.SHAPE_LINE, ch.EVENTS}
@@ -103,8 +107,14 @@ def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path
             assert (summary.schemas[channel.schema_id].encoding, channel.message_encoding) == want, channel.topic
         images = [(c.topic, m) for _, c, _, m in reader.iter_decoded_messages(topics=[ch.COLOR, ch.DEPTH])]
     color = [m for t, m in images if t == ch.COLOR][1]
-    assert (color.encoding, color.width, color.height, color.step) == ("bgr8", 64, 48, 64 * 3)
-    assert color.data == written.frames[1].color_bgr.tobytes() and color.frame_id == "camera_color_optical_frame"
+    assert color.frame_id == "camera_color_optical_frame"
+    if color_codec == "png":  # a PNG as any decoder reads it (OpenCV's libpng), the camera's pixels exactly
+        assert color.format == "png" and color.data.startswith(b"\x89PNG\r\n\x1a\n")
+        decoded = cv2.imdecode(np.frombuffer(color.data, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert decoded.shape == (48, 64, 3) and decoded.tobytes() == written.frames[1].color_bgr.tobytes()
+    else:
+        assert (color.encoding, color.width, color.height, color.step) == ("bgr8", 64, 48, 64 * 3)
+        assert color.data == written.frames[1].color_bgr.tobytes()
     depth = [m for t, m in images if t == ch.DEPTH][1]
     assert depth.encoding == "16UC1" and depth.data == written.frames[1].depth_z16.astype("<u2").tobytes()
     assert sum(1 for _ in StreamReader(str(written.path)).records) > 0
