@@ -5,12 +5,15 @@
 Frames: the D435 colour image in tests/data resized to 848x480 with sensor-like
 noise, and a depth image of a table plane with noise and holes (z16, 1 mm units),
 so that compression sees what a camera delivers rather than random or flat bytes.
-Prints, per variant (log format 2 and 1): the control loop's time per frame
-(write_frame + write_gripper + write_shape + flush), the sustained rate including
-the final seal, MB/s of raw image bytes, bytes on disk per frame and the writer
-thread's CPU ms per frame; then reading speed. Unpaced rows
-measure the writer's capacity (the loop then waits on the writer thread);
-rows paced at 30 fps measure what the control loop pays at the camera's rate.
+Prints, per variant (log format 2 with PNG colour, format 2 with raw colour as
+written before, format 1): the control loop's time per frame (write_frame +
+write_gripper + write_shape + flush), the CPU time the loop's thread spends in
+those calls, the sustained rate including the final seal, MB/s of raw image
+bytes, bytes on disk per frame (and the ratio to format 1's in the same run) and
+the writer thread's CPU ms per frame; then reading speed, and the writer's work
+per frame part by part. Unpaced rows measure the writer's capacity (the loop then
+waits on the writer thread); rows paced at 30 fps measure what the control loop
+pays at the camera's rate.
 """
 
 from __future__ import annotations
@@ -74,50 +77,59 @@ def plain_write(path: Path, frames: list[Frame]) -> tuple[float, float]:
 
 
 def log_write(path: Path, frames: list[Frame], compression: str, flush: bool, fps: float = 0.0,
-              log_format: int = 2) -> tuple[np.ndarray, float, float]:
-    """(per-frame loop times in s, total seconds including the seal, the writer thread's CPU s);
-    `fps` > 0 paces the loop like a camera."""
+              log_format: int = 2, color_codec: str = "png") -> tuple[np.ndarray, float, float, float]:
+    """(per-frame loop times in s, total seconds including the seal, the writer thread's CPU s, the loop
+    thread's CPU s in the log calls); `fps` > 0 paces the loop like a camera."""
     shapes = [make_shape(i % 50) for i in range(len(frames))]
     replies = [make_reply(i % 50) for i in range(len(frames))]
     times = np.zeros(len(frames))
     start = time.perf_counter()
     writer = JobLogWriter(path, "jobs/bench.yaml", "name: bench\n", compression=compression, min_free_bytes=0,
-                          log_format=log_format)
+                          log_format=log_format, color_codec=color_codec)
     writer.write_calibration(make_calibration())
+    shapes = [shape.__class__(**{**shape.__dict__, "frame_index": frame.index}) for shape, frame in zip(shapes, frames)]
+    caller_cpu = 0.0
     for i, frame in enumerate(frames):
         if fps > 0:
             time.sleep(max(0.0, start + i / fps - time.perf_counter()))
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.thread_time()
         writer.write_frame(frame)
         writer.write_gripper(replies[i])
-        writer.write_shape(shapes[i].__class__(**{**shapes[i].__dict__, "frame_index": frame.index}))
+        writer.write_shape(shapes[i])
         if flush:
             writer.flush()
+        caller_cpu += time.thread_time() - cpu
         times[i] = time.perf_counter() - t
     writer.seal("completed", 0)
-    return times, time.perf_counter() - start, writer.cpu_s
+    return times, time.perf_counter() - start, writer.cpu_s, caller_cpu
 
 
-def writer_parts(frame: Frame, repeat: int = 20) -> list[tuple[str, float]]:
+def writer_parts(frame: Frame, shape, repeat: int = 20) -> list[tuple[str, float]]:
     """What format 2's writer thread does per frame, part by part: (part, ms) on this thread."""
     import hashlib
-    import zlib
+    import json
 
     import zstandard
+    from isal.isal_zlib import crc32
 
     from cell.joblog import foxglove
+    from cell.joblog.content import encode_frame_meta, encode_shape
 
-    color = foxglove.raw_image(0, foxglove.COLOR_FRAME, frame.color_bgr)
+    png = foxglove.png_bgr8(frame.color_bgr)
+    color = foxglove.png_image(0, foxglove.COLOR_FRAME, png)
     depth = foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16)
     payloads = [color.encode(), depth.encode()]
-    records = b"".join(payloads)
     compressor = zstandard.ZstdCompressor(level=1)
-    compressed = compressor.compress(records)
-    parts = [("protobuf encoding", lambda: (color.encode(), depth.encode())),
+    compressed = compressor.compress(payloads[1])
+    parts = [("PNG of the colour (fpng, with BGR to RGB)", lambda: foxglove.png_bgr8(frame.color_bgr)),
+             ("depth RawImage", lambda: foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16)),
+             ("protobuf encoding", lambda: (color.encode(), depth.encode())),
+             ("JSON of the frame and the shape", lambda: json.dumps([encode_frame_meta(frame), encode_shape(shape)])),
              ("sha256 of the payloads", lambda: [hashlib.sha256(p).digest() for p in payloads]),
              ("chunk assembly (join)", lambda: b"".join(payloads)),
-             ("CRC-32 of the chunk and the data section", lambda: (zlib.crc32(records), zlib.crc32(compressed))),
-             ("zstd level 1", lambda: compressor.compress(records))]
+             ("CRC-32 of the chunks and the data section (ISA-L)",
+              lambda: (crc32(payloads[0]), crc32(payloads[1]), crc32(payloads[0]), crc32(compressed))),
+             ("zstd level 1 of the depth chunk", lambda: compressor.compress(payloads[1]))]
     out = []
     for name, work in parts:
         work()
@@ -140,25 +152,30 @@ def main() -> None:
         folder = Path(folder)
         loop_s, total_s = plain_write(folder / "plain.bin", frames)
         base_rate = args.frames / total_s
-        print(f"{'variant':<36}{'loop ms/frame':>14}{'p99 ms':>8}{'frames/s':>10}{'MB/s raw':>10}{'MB/frame':>10}"
-              f"{'vs plain':>10}{'writer CPU ms':>14}")
-        print(f"{'plain file write (baseline)':<36}{loop_s * 1e3:>14.2f}{'':>8}{base_rate:>10.1f}{base_rate * raw_mb:>10.1f}"
-              f"{raw_mb:>10.2f}{1.0:>10.2f}")
-        for log_format, compression, flush, fps in ((2, "zstd", True, 0), (1, "zstd", True, 0), (2, "none", True, 0),
-                                                    (2, "zstd", True, 30), (1, "zstd", True, 30)):
-            path = folder / f"f{log_format}-{compression}-{flush}-{fps}.mcap"
-            times, total, cpu_s = log_write(path, frames, compression, flush, fps, log_format)
-            rate = args.frames / total
-            name = (f"format {log_format} {compression}, {'flush per frame' if flush else 'no flush'}"
+        print(f"{'variant':<34}{'loop ms/frame':>14}{'p99 ms':>8}{'loop CPU ms':>12}{'frames/s':>10}{'MB/s raw':>10}"
+              f"{'MB/frame':>10}{'vs fmt 1':>9}{'vs plain':>9}{'writer CPU ms':>14}")
+        print(f"{'plain file write (baseline)':<34}{loop_s * 1e3:>14.2f}{'':>8}{'':>12}{base_rate:>10.1f}"
+              f"{base_rate * raw_mb:>10.1f}{raw_mb:>10.2f}{'':>9}{1.0:>9.2f}")
+        format_1_bytes = None
+        for log_format, codec, compression, fps in ((1, "raw", "zstd", 0), (2, "png", "zstd", 0), (2, "raw", "zstd", 0),
+                                                    (2, "png", "none", 0), (2, "png", "zstd", 30),
+                                                    (2, "raw", "zstd", 30), (1, "raw", "zstd", 30)):
+            path = folder / f"f{log_format}-{codec}-{compression}-{fps}.mcap"
+            times, total, cpu_s, caller_s = log_write(path, frames, compression, True, fps, log_format, codec)
+            rate, size = args.frames / total, path.stat().st_size
+            format_1_bytes = format_1_bytes or size
+            name = (f"format {log_format}{f' {codec} colour' if log_format == 2 else ''}, {compression}"
                     f"{f', {fps} fps' if fps else ''}")
-            print(f"{name:<36}{times.mean() * 1e3:>14.2f}{np.percentile(times, 99) * 1e3:>8.2f}{rate:>10.1f}"
-                  f"{rate * raw_mb:>10.1f}{path.stat().st_size / 1e6 / args.frames:>10.3f}{rate / base_rate:>10.2f}"
+            print(f"{name:<34}{times.mean() * 1e3:>14.2f}{np.percentile(times, 99) * 1e3:>8.2f}"
+                  f"{caller_s * 1e3 / args.frames:>12.2f}{rate:>10.1f}{rate * raw_mb:>10.1f}"
+                  f"{size / 1e6 / args.frames:>10.3f}{size / format_1_bytes:>9.2f}{rate / base_rate:>9.2f}"
                   f"{cpu_s * 1e3 / args.frames:>14.2f}")
         start = time.perf_counter()
-        count = sum(1 for entry in LogReader(folder / "f2-zstd-True-0.mcap") if entry.kind == "frame")
+        count = sum(1 for entry in LogReader(folder / "f2-png-zstd-0.mcap") if entry.kind == "frame")
         read_s = time.perf_counter() - start
-        print(f"read back (verified, zstd): {count / read_s:.1f} frames/s, {read_s / count * 1e3:.2f} ms/frame")
-    parts = writer_parts(frames[0])
+        print(f"read back (verified, format 2 png colour, zstd): {count / read_s:.1f} frames/s, "
+              f"{read_s / count * 1e3:.2f} ms/frame")
+    parts = writer_parts(frames[0], make_shape(0))
     print("format 2's writer per frame, part by part (CPU ms of this thread; the file write comes on top): "
           + ", ".join(f"{name} {ms:.2f}" for name, ms in parts) + f"; total {sum(ms for _, ms in parts):.2f}")
 
