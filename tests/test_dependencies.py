@@ -44,6 +44,7 @@ FLOOR_TESTS = {
     "zstandard": ["tests/joblog/test_joblog_audit.py"],  # cut and corrupt chunks, decompressed by hand
     "isal": ["tests/joblog/test_joblog_audit.py"],  # the CRCs of chunks and data section, written and checked
     "fpng": ["tests/joblog/test_joblog_png.py"],  # the colour PNG, on a real frame and on bad input
+    "orjson": ["tests/joblog/test_joblog_roundtrip.py"],  # the JSON records, every float bit-exact
     "matplotlib": ["tests/joblog/test_joblog_report_cli.py"],
     # format 2 logs: Foxglove's protobuf messages written, read back, audited
     "foxglove-sdk": ["tests/joblog/test_joblog_audit.py"],

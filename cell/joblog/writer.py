@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import orjson
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
 from cell.joblog import channels as ch
@@ -123,7 +124,20 @@ def register_channels(mcap_writer, log_format: int = 1, raw_color: bool = False)
 
 
 def _json(content: dict[str, Any]) -> bytes:
-    return json.dumps(content, separators=(",", ":"), allow_nan=False).encode()
+    """Compact JSON; floats in their shortest round-trip form (bit-exact through any JSON reader).
+
+    orjson takes a twentieth of the json module's time for a shape's thousand numbers.
+    It would write a NaN as null where json refuses it, and it refuses what json
+    takes (lone surrogates, non-string keys): such content, and any with a null,
+    goes through json, so what json refused is still refused.
+    """
+    try:
+        data = orjson.dumps(content)
+    except (TypeError, orjson.JSONEncodeError):
+        data = b"null"
+    if b"null" in data:
+        return json.dumps(content, separators=(",", ":"), allow_nan=False).encode()
+    return data
 
 
 class JobLogWriter:

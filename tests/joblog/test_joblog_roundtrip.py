@@ -22,7 +22,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from cell.joblog import LogWriteError, read_log
 from cell.joblog import channels as ch
-from cell.joblog.writer import JobLogWriter
+from cell.joblog.writer import JobLogWriter, _json
 from joblog_builders import FORMATS, JOB_TEXT, VARIANTS, make_calibration, make_frame, make_reply, make_shape, write_log
 
 
@@ -87,6 +87,19 @@ def test_special_floats_keep_their_bits(tmp_path: Path) -> None:
         writer.write_gripper(make_reply(0))
         writer.write_shape(shape)
     assert_same_shape(read_log(tmp_path / "f.mcap").shapes[0], shape)
+
+
+def test_json_records_keep_every_float_and_refuse_what_json_refuses() -> None:
+    """The writer's JSON (orjson, json where orjson does not take the content) reads back bit for bit."""
+    rng = np.random.default_rng(7)
+    bits = rng.integers(0, 2**64, 20000, dtype=np.uint64, endpoint=False).view(np.float64)
+    values = [v for v in bits.tolist() if math.isfinite(v)] + [-0.0, 5e-324, 1e-5, 1e16, 2.0**-1074, 1 / 3]
+    back = json.loads(_json({"v": values}))["v"]
+    assert [struct.pack("<d", v) for v in back] == [struct.pack("<d", v) for v in values]
+    assert json.loads(_json({"text": "lone \udc80 surrogate", "none": None})) == {"text": "lone \udc80 surrogate",
+                                                                                  "none": None}
+    with pytest.raises(ValueError):
+        _json({"x": math.nan})  # never silently a null
 
 
 @pytest.mark.parametrize("color_codec", ["png", "raw"])
@@ -188,7 +201,7 @@ def test_disk_full_mid_job_raises_log_write_error(tmp_path: Path) -> None:
         sys.path[:0] = {sys.path!r}
         from joblog_builders import make_frame, make_reply, make_shape
         from cell.joblog import LogWriteError
-        from cell.joblog.writer import JobLogWriter
+        from cell.joblog.writer import JobLogWriter, _json
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
         writer = JobLogWriter({str(tmp_path / "full.mcap")!r}, "j.yaml", "x", compression="none", min_free_bytes=0)
