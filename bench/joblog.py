@@ -107,13 +107,13 @@ def log_write(path: Path, frames: list[Frame], compression: str, flush: bool, fp
 def writer_parts(frame: Frame, shape, repeat: int = 20) -> list[tuple[str, float]]:
     """What format 2's writer thread does per frame, part by part: (part, ms) on this thread."""
     import hashlib
-    import json
 
     import zstandard
     from isal.isal_zlib import crc32
 
     from cell.joblog import foxglove
     from cell.joblog.content import encode_frame_meta, encode_shape
+    from cell.joblog.writer import _json
 
     png = foxglove.png_bgr8(frame.color_bgr)
     color = foxglove.png_image(0, foxglove.COLOR_FRAME, png)
@@ -124,7 +124,7 @@ def writer_parts(frame: Frame, shape, repeat: int = 20) -> list[tuple[str, float
     parts = [("PNG of the colour (fpng, with BGR to RGB)", lambda: foxglove.png_bgr8(frame.color_bgr)),
              ("depth RawImage", lambda: foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16)),
              ("protobuf encoding", lambda: (color.encode(), depth.encode())),
-             ("JSON of the frame and the shape", lambda: json.dumps([encode_frame_meta(frame), encode_shape(shape)])),
+             ("JSON of the frame and the shape", lambda: (_json(encode_frame_meta(frame)), _json(encode_shape(shape)))),
              ("sha256 of the payloads", lambda: [hashlib.sha256(p).digest() for p in payloads]),
              ("chunk assembly (join)", lambda: b"".join(payloads)),
              ("CRC-32 of the chunks and the data section (ISA-L)",
