@@ -1,13 +1,15 @@
 """JobLogWriter: one MCAP file per job, hash-chained, flushed per frame, written off the control loop.
 
-The caller's thread only checks the values and queues them with the time
-they were written (a few microseconds a record: no copy, no encoding); a
-background thread builds the JSON and Foxglove messages, encodes the colour
-image as PNG, serializes, extends the hash chain, compresses and writes. That
-thread is the only one that touches the MCAP writer and the file, so records
-keep the order in which they were submitted. The values handed over must not
-change afterwards: the camera delivers new arrays each frame and the tracker
-new shapes. In format 2 (the default) the heavy work, the PNG (fpng), sha256,
+The caller's thread only checks the values, copies the two images (about
+0.15 ms for 848x480: a camera may reuse its buffers and a tracker may paint on
+its input, and the log must hold what was delivered) and queues them with the
+time they were written; a background thread builds the JSON and Foxglove
+messages, encodes the colour image as PNG, serializes, extends the hash chain,
+compresses and writes. That thread is the only one that touches the MCAP
+writer and the file, so records keep the order in which they were submitted.
+The other values (shapes, gripper replies, frame metadata) are read there too:
+they must not change once handed over (the tracker makes a new shape each
+frame). In format 2 (the default) the heavy work, the PNG (fpng), sha256,
 CRC-32 (ISA-L) and zstd level 1 over the rest of each frame, runs in native
 code that releases the GIL, so the control loop's thread keeps running
 meanwhile; format 1 (base64 inside JSON, zstd level 3) is kept for comparison
@@ -285,8 +287,8 @@ class JobLogWriter:
     def write_frame(self, frame: Frame) -> Future | None:
         """The frame's metadata and both images, lossless (format 2: colour PNG, depth 16UC1; format 1: raw).
 
-        The images are read on the writer's thread: they must not change after the
-        call. Returns, for a PNG colour log, a Future of the PNG bytes the log holds
+        The images are copied (the caller may reuse or paint on them once this
+        returns); they are encoded on the writer's thread. Returns, for a PNG colour log, a Future of the PNG bytes the log holds
         (a live view sends the same bytes instead of encoding again), else None.
         """
         color = np.asarray(frame.color_bgr)
@@ -295,6 +297,7 @@ class JobLogWriter:
             raise ValueError(f"frame {frame.index}: color_bgr must be (H, W, 3) uint8, got {color.shape} {color.dtype}")
         if depth.dtype != np.uint16 or depth.ndim != 2:
             raise ValueError(f"frame {frame.index}: depth_z16 must be (h, w) uint16, got {depth.shape} {depth.dtype}")
+        color, depth = color.copy(order="C"), depth.copy(order="C")  # read later, on the writer's thread
         now = self._now_ns()
         self._later(ch.FRAME, now, lambda: encode_frame_meta(frame))
         rotation = np.asarray(frame.depth_to_color.rotation, dtype=np.float64)

@@ -89,6 +89,20 @@ def test_special_floats_keep_their_bits(tmp_path: Path) -> None:
     assert_same_shape(read_log(tmp_path / "f.mcap").shapes[0], shape)
 
 
+def test_the_log_holds_the_images_as_delivered_though_the_caller_paints_on_them_after(tmp_path: Path) -> None:
+    """The images are encoded on the writer's thread, later: what the caller does to them then is not logged."""
+    frame = make_frame(0, 480, 640)
+    color, depth = frame.color_bgr.copy(), frame.depth_z16.copy()
+    with JobLogWriter(tmp_path / "p.mcap", "j.yaml", "x", min_free_bytes=0) as writer:
+        writer.write_frame(frame)
+        frame.color_bgr[:] = 0  # a tracker drawing its overlay, a camera reusing its buffer
+        frame.depth_z16[:] = 7
+        writer.write_gripper(make_reply(0))
+        writer.write_shape(make_shape(0))
+    (read,) = read_log(tmp_path / "p.mcap").frames
+    assert same_array(read.color_bgr, color) and same_array(read.depth_z16, depth)
+
+
 def test_json_records_keep_every_float_and_refuse_what_json_refuses() -> None:
     """The writer's JSON (orjson, json where orjson does not take the content) reads back bit for bit."""
     rng = np.random.default_rng(7)
