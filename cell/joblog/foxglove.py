@@ -20,8 +20,9 @@ from dataclasses import dataclass
 import cv2
 import fpng
 import numpy as np
-from foxglove.messages import (Color, CompressedImage, Duration, FrameTransform, LinePrimitive, LinePrimitiveLineType, Log, LogLevel,
-                               Point3, Pose, Quaternion, RawImage, SceneEntity, SceneUpdate, Timestamp, Vector3)
+from foxglove.messages import (Color, CompressedImage, Duration, FrameTransform, LinePrimitive, LinePrimitiveLineType,
+                               Log, LogLevel, Point3, Pose, Quaternion, RawImage, SceneEntity, SceneUpdate, Timestamp,
+                               Vector3)
 from scipy.spatial.transform import Rotation
 
 BASE_FRAME = "base"

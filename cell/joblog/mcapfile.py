@@ -11,9 +11,10 @@ message indexes, data end with the data-section CRC, a summary with schemas,
 channels, statistics and chunk indexes, footer with the summary CRC), so
 Foxglove and the mcap tools read it.
 
-A message may be marked as already compressed (format 2's PNG colour): zstd
-gains nothing on it and would cost about 0.5 ms a frame, so it goes into a
-chunk of its own that is stored uncompressed (compression ""). A chunk holds
+A message may be marked as already compressed (format 2's PNG colour): zstd-1
+over it would cost about 1 ms a frame for 3 % (synthetic cell) to 13 % (real
+frame) fewer colour bytes, so it goes into a chunk of its own that is stored
+uncompressed (compression ""). A chunk holds
 consecutive messages only, so the file's order stays the log's order.
 """
 

@@ -90,6 +90,8 @@ _PROTOBUF = {cls.DESCRIPTOR.full_name: cls for cls in (FrameTransform, RawImage,
 
 def load_message(schema_name: str, payload: bytes):
     """A format 2 protobuf record of its channel's schema, parsed (protobuf skips unknown fields; nothing is executed)."""
+    if schema_name not in _PROTOBUF:
+        raise ContentError(f"its channel's schema {schema_name[:60]!r} is not one a job log uses")
     message = _PROTOBUF[schema_name]()
     try:
         message.ParseFromString(payload)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 
+from cell.joblog import LogTamperedError, read_log
 from cell.joblog import channels as ch
 from cell.joblog import foxglove as fx
 from cell.joblog.audit import audit
@@ -79,3 +80,16 @@ def test_format_2_logs_with_raw_colour_still_audit_clean(tmp_path: Path) -> None
         assert {c.topic: c.schema_name for c in scan.channels.values()}[ch.COLOR] == schema
         report = audit(written.path)
         assert report.ok and report.frames == 3, report.format_report()
+
+
+def test_a_colour_channel_declared_with_a_schema_no_job_log_uses_is_a_finding(tmp_path: Path) -> None:
+    written = write_log(tmp_path / "png.mcap", frames=2)
+    data = written.path.read_bytes()
+    assert data.count(b"foxglove.CompressedImage") == 2  # the schema record, and its copy in the summary
+    (tmp_path / "renamed.mcap").write_bytes(data.replace(b"foxglove.CompressedImage", b"foxglove.XompressedImage"))
+    report = audit(tmp_path / "renamed.mcap")
+    assert not report.ok
+    assert any(f.kind == "channel" and "foxglove.XompressedImage" in f.text for f in report.findings), \
+        report.format_report()
+    with pytest.raises(LogTamperedError, match="XompressedImage"):
+        read_log(tmp_path / "renamed.mcap")
