@@ -1,8 +1,9 @@
 """JobLogWriter: one MCAP file per job, hash-chained, flushed per frame, written off the control loop.
 
-The caller's thread only checks the values, copies the two images (about
-0.15 ms for 848x480: a camera may reuse its buffers and a tracker may paint on
-its input, and the log must hold what was delivered) and queues them with the
+The caller's thread only checks the values, copies the two images (0.15 to
+0.5 ms for 848x480, most of it reading the camera's bytes from memory: a camera
+may reuse its buffers and a tracker may paint on its input, and the log must
+hold what was delivered) and queues them with the
 time they were written; a background thread builds the JSON and Foxglove
 messages, encodes the colour image as PNG, serializes, extends the hash chain,
 compresses and writes. That thread is the only one that touches the MCAP
