@@ -294,8 +294,9 @@ class JobLogWriter:
         """
         color = np.asarray(frame.color_bgr)
         depth = np.asarray(frame.depth_z16)
-        if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != 3:
-            raise ValueError(f"frame {frame.index}: color_bgr must be (H, W, 3) uint8, got {color.shape} {color.dtype}")
+        if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != 3 or color.size == 0:
+            raise ValueError(f"frame {frame.index}: color_bgr must be a non-empty (H, W, 3) uint8 image, "
+                             f"got {color.shape} {color.dtype}")
         if depth.dtype != np.uint16 or depth.ndim != 2:
             raise ValueError(f"frame {frame.index}: depth_z16 must be (h, w) uint16, got {depth.shape} {depth.dtype}")
         color, depth = color.copy(order="C"), depth.copy(order="C")  # read later, on the writer's thread
