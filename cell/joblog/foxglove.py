@@ -4,8 +4,8 @@ Pure functions from the cell's values to `foxglove.messages` objects (the
 Foxglove SDK's own schema classes); `encoded(message)` gives the bytes and the
 schema (protobuf, Foxglove's official descriptors) that an MCAP channel or a
 Foxglove WebSocket channel declares. Images are lossless (bit-exact): colour as
-a PNG `CompressedImage` (fpng: as fast as zstd-1 over the raw bytes, a fifth
-fewer bytes, and Foxglove decodes it; bench/codecs.py), depth as `16UC1`
+a PNG `CompressedImage` (fpng: about as fast as zstd-1 over the raw bytes, 6
+to 22 % fewer bytes, and Foxglove decodes it; bench/codecs.py), depth as `16UC1`
 little-endian `RawImage` (a 16-bit PNG is shown through the browser's 8-bit
 decoder), and `raw_image` for colour too (logs written before PNG colour).
 
