@@ -12,6 +12,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from google.protobuf.json_format import MessageToDict
@@ -21,8 +22,8 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from cell.joblog import LogWriteError, read_log
 from cell.joblog import channels as ch
-from cell.joblog.writer import JobLogWriter
-from joblog_builders import FORMATS, JOB_TEXT, make_calibration, make_frame, make_reply, make_shape, write_log
+from cell.joblog.writer import JobLogWriter, _json
+from joblog_builders import FORMATS, JOB_TEXT, VARIANTS, make_calibration, make_frame, make_reply, make_shape, write_log
 
 
 def same_array(a: np.ndarray, b: np.ndarray) -> bool:
@@ -43,10 +44,11 @@ def assert_same_shape(read, wrote) -> None:
     assert all(same_float(read.latency_ms[k], wrote.latency_ms[k]) for k in wrote.latency_ms)
 
 
-@pytest.mark.parametrize("log_format", FORMATS)
+@pytest.mark.parametrize("log_format, color_codec", VARIANTS)
 @pytest.mark.parametrize("compression", ["zstd", "none"])
-def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: int) -> None:
-    written = write_log(tmp_path / "job.mcap", frames=8, compression=compression, log_format=log_format)
+def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: int, color_codec: str) -> None:
+    written = write_log(tmp_path / "job.mcap", frames=8, compression=compression, log_format=log_format,
+                        color_codec=color_codec)
     log = read_log(written.path)
     assert not log.truncated and log.cut is None
     assert log.job_text == JOB_TEXT and log.job_path == "jobs/synthetic.yaml"
@@ -87,14 +89,43 @@ def test_special_floats_keep_their_bits(tmp_path: Path) -> None:
     assert_same_shape(read_log(tmp_path / "f.mcap").shapes[0], shape)
 
 
-def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path) -> None:
+def test_the_log_holds_the_images_as_delivered_though_the_caller_paints_on_them_after(tmp_path: Path) -> None:
+    """The images are encoded on the writer's thread, later: what the caller does to them then is not logged."""
+    frame = make_frame(0, 480, 640)
+    color, depth = frame.color_bgr.copy(), frame.depth_z16.copy()
+    with JobLogWriter(tmp_path / "p.mcap", "j.yaml", "x", min_free_bytes=0) as writer:
+        writer.write_frame(frame)
+        frame.color_bgr[:] = 0  # a tracker drawing its overlay, a camera reusing its buffer
+        frame.depth_z16[:] = 7
+        writer.write_gripper(make_reply(0))
+        writer.write_shape(make_shape(0))
+    (read,) = read_log(tmp_path / "p.mcap").frames
+    assert same_array(read.color_bgr, color) and same_array(read.depth_z16, depth)
+
+
+def test_json_records_keep_every_float_and_refuse_what_json_refuses() -> None:
+    """The writer's JSON (orjson, json where orjson does not take the content) reads back bit for bit."""
+    rng = np.random.default_rng(7)
+    bits = rng.integers(0, 2**64, 20000, dtype=np.uint64, endpoint=False).view(np.float64)
+    values = [v for v in bits.tolist() if math.isfinite(v)] + [-0.0, 5e-324, 1e-5, 1e16, 2.0**-1074, 1 / 3]
+    back = json.loads(_json({"v": values}))["v"]
+    assert [struct.pack("<d", v) for v in back] == [struct.pack("<d", v) for v in values]
+    assert json.loads(_json({"text": "lone \udc80 surrogate", "none": None})) == {"text": "lone \udc80 surrogate",
+                                                                                  "none": None}
+    with pytest.raises(ValueError):
+        _json({"x": math.nan})  # never silently a null
+
+
+@pytest.mark.parametrize("color_codec", ["png", "raw"])
+def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path, color_codec: str) -> None:
     """mcap's reader with mcap-protobuf-support decodes the images with the schemas stored in the file."""
-    written = write_log(tmp_path / "job.mcap", frames=3)
+    written = write_log(tmp_path / "job.mcap", frames=3, color_codec=color_codec)
     with open(written.path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        assert names[ch.COLOR] == names[ch.DEPTH] == "foxglove.RawImage"
+        assert names[ch.COLOR] == ("foxglove.CompressedImage" if color_codec == "png" else "foxglove.RawImage")
+        assert names[ch.DEPTH] == "foxglove.RawImage"
         assert names[ch.TF] == "foxglove.FrameTransform" and names[ch.SHAPE_LINE] == "foxglove.SceneUpdate"
         assert names[ch.EVENTS] == "foxglove.Log"
         native = {ch.COLOR, ch.DEPTH, ch.TF, ch.SHAPE_LINE, ch.EVENTS}
@@ -103,8 +134,14 @@ def test_standard_mcap_readers_decode_format_2s_foxglove_channels(tmp_path: Path
             assert (summary.schemas[channel.schema_id].encoding, channel.message_encoding) == want, channel.topic
         images = [(c.topic, m) for _, c, _, m in reader.iter_decoded_messages(topics=[ch.COLOR, ch.DEPTH])]
     color = [m for t, m in images if t == ch.COLOR][1]
-    assert (color.encoding, color.width, color.height, color.step) == ("bgr8", 64, 48, 64 * 3)
-    assert color.data == written.frames[1].color_bgr.tobytes() and color.frame_id == "camera_color_optical_frame"
+    assert color.frame_id == "camera_color_optical_frame"
+    if color_codec == "png":  # a PNG as any decoder reads it (OpenCV's libpng), the camera's pixels exactly
+        assert color.format == "png" and color.data.startswith(b"\x89PNG\r\n\x1a\n")
+        decoded = cv2.imdecode(np.frombuffer(color.data, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert decoded.shape == (48, 64, 3) and decoded.tobytes() == written.frames[1].color_bgr.tobytes()
+    else:
+        assert (color.encoding, color.width, color.height, color.step) == ("bgr8", 64, 48, 64 * 3)
+        assert color.data == written.frames[1].color_bgr.tobytes()
     depth = [m for t, m in images if t == ch.DEPTH][1]
     assert depth.encoding == "16UC1" and depth.data == written.frames[1].depth_z16.astype("<u2").tobytes()
     assert sum(1 for _ in StreamReader(str(written.path)).records) > 0
@@ -178,7 +215,7 @@ def test_disk_full_mid_job_raises_log_write_error(tmp_path: Path) -> None:
         sys.path[:0] = {sys.path!r}
         from joblog_builders import make_frame, make_reply, make_shape
         from cell.joblog import LogWriteError
-        from cell.joblog.writer import JobLogWriter
+        from cell.joblog.writer import JobLogWriter, _json
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
         writer = JobLogWriter({str(tmp_path / "full.mcap")!r}, "j.yaml", "x", compression="none", min_free_bytes=0)
