@@ -1,5 +1,7 @@
 # DLO1 (black branched SDLO), 3D sinusoid, camera moved (thesis 6.5).
-# Depth band and HSV thresholds: thesis tables 6.1 and 6.13.
+# HSV thresholds: thesis tables 6.1 and 6.13. Depth band: table 6.13's near limit; its far
+# limit 0.65 m cut off the trough the DLO sags into below the right gripper here (0.68 m from
+# the camera at the end of the path, the table from 0.70 m): 0.69 m takes the whole DLO in.
 name: sinusoid_3d_dlo1
 description: DLO1 (black branched SDLO), 3D sinusoid, camera moved (thesis 6.5)
 experiment: sinusoid_3d
@@ -35,7 +37,7 @@ camera:
     look_at_m: [0.34, 0.0, 0.0]
     image_right_base: [0.0, 1.0, 0.0]
 tracker:
-  depth_band_m: [0.38, 0.65]
+  depth_band_m: [0.38, 0.69]
   hsv_lower: [0, 0, 0]
   hsv_upper: [179, 255, 53]
 robot:

@@ -45,6 +45,9 @@ COUNTS = dict(band_px=0, mapped_px=0, hsv_px=0, closed_px=0, contours_found=0, c
 GATE_KEPT_RATIO = 0.7
 #: ... and takes it only if it is not longer than this times the held length (or the last one)
 FRESH_LENGTH_RATIO = 1.015
+#: ... and whose capped mean squared misfit to the tube's own points is at most this times the warm
+#: chain's (measured: 1.0 where the tube cut the DLO off, 4 to 20 where the fresh chain went to a box)
+FRESH_TUBE_RATIO = 1.5
 #: Shape.latency_ms keys, in pipeline order, then "total"
 STAGES = ("camera", "segment", "occlusion", "cloud", "downsample", "fit")
 
@@ -301,10 +304,14 @@ class Tracker:
         if prepared.ungated is not None and status == TRACKED:
             fresh = fit_chain(prepared.ungated, right, left, None, p, length, self._down_cam)
             cap = 2.0 * p.voxel_size_m
-            # a fresh chain longer than the DLO went round something of its colour (a box on it)
+            # a fresh chain longer than the DLO went round something of its colour (a box on it); one
+            # that explains the tube's points worse than the warm chain left the DLO for something of
+            # its colour beside it (a box above it: the DLO itself is in the tube)
             if fresh.length_m <= FRESH_LENGTH_RATIO * (length or chain.length_m) and \
                     misfit_m2(prepared.ungated, fresh.nodes_cam_m, cap) < 0.7 * misfit_m2(prepared.ungated,
-                                                                                         chain.nodes_cam_m, cap):
+                                                                                         chain.nodes_cam_m, cap) and \
+                    misfit_m2(inliers, fresh.nodes_cam_m, cap) <= FRESH_TUBE_RATIO * misfit_m2(inliers,
+                                                                                              chain.nodes_cam_m, cap):
                 chain, start = fresh, f"{fresh.start} of the whole cloud (the tube kept too little of it)"
         held = "" if length is None else f" (held {length * 1e3:.0f} mm" + (")" if p.held_length_m else ", as last seen)")
         return _Model(resample(chain.nodes_cam_m, p.samples), _NO_COEFFS, _NO_COEFFS, np.eye(4), float("nan"),

@@ -187,3 +187,25 @@ def test_a_lost_track_recovers_from_the_spanning_tree():
 def test_the_curve_is_selectable_by_name_and_the_polynomial_stays():
     assert curve_params().shape_model == "curve" and curve_params().stateful
     assert ts.params_for("DLO7").shape_model == "polynomial"
+
+
+def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
+    """The S tracked clear, then a 6 x 4 x 3 cm box of the DLO's colour 4 cm above its middle:
+    the tube gate leaves the box's voxels out (less than 70 % kept), so a fresh chain through
+    the whole cloud is tried; it goes by the box and explains the tube's own points worse, so
+    the warm chain is kept and stays on the DLO."""
+    rig, frames = sequence("s", frames=4, step_m=(0.0, 0.0, 0.0))
+    truth = frames[0][2]
+    length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
+    tracker = Tracker(curve_params(held_length_m=length), rig.calibration)
+    for frame, reply, _, _ in frames[:2]:
+        assert tracker.track(frame, reply).status == "tracked"
+    for i, (_, _, truth, scene) in enumerate(frames[2:], start=2):
+        middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
+        box = ts.Box((middle[0], middle[1], middle[2] + 0.04), (0.03, 0.02, 0.015), scene.dlo.color_bgr)
+        frame, reply = ts.render(rig, dataclasses.replace(scene, others=scene.others + (box,)), i, robot_error_m=ERROR)
+        shape = tracker.track(frame, reply)
+        assert shape.counts["gated_pts"] < 0.7 * shape.counts["downsampled_pts"], shape.counts
+        assert "whole cloud" not in shape.message, shape.message
+        e = errors_mm(shape, truth)
+        assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
