@@ -137,15 +137,21 @@ def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree():
     assert worst["gravity"] < 0.0025 and worst["none"] > worst["gravity"] + 0.0015, worst
 
 
-def test_a_hand_over_the_dlo_is_bridged_and_reported_unseen():
-    """The S tracked, then a hand (a box not of the DLO's colour) covers 5 cm of it; the
-    job's held length (the true one here) and the last shape carry the curve across."""
-    rig, frames = sequence("s", frames=3, step_m=(0.0, 0.0, 0.0))
-    truth = frames[0][2]
-    length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
+def still_s_tracked(frames):
+    """Frames of the S standing still, a tracker given its true length and the first two
+    tracked: (rig, frames, tracker, length)."""
+    rig, frames = sequence("s", frames=frames, step_m=(0.0, 0.0, 0.0))
+    length = float(np.linalg.norm(np.diff(frames[0][2], axis=0), axis=1).sum())
     tracker = Tracker(curve_params(held_length_m=length), rig.calibration)
     for frame, reply, _, _ in frames[:2]:
         assert tracker.track(frame, reply).status == "tracked"
+    return rig, frames, tracker, length
+
+
+def test_a_hand_over_the_dlo_is_bridged_and_reported_unseen():
+    """The S tracked, then a hand (a box not of the DLO's colour) covers 5 cm of it; the
+    job's held length (the true one here) and the last shape carry the curve across."""
+    rig, frames, tracker, length = still_s_tracked(3)
     _, _, truth, scene = frames[2]
     middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
     hand = ts.Box((middle[0], middle[1], middle[2] + 0.03), (0.035, 0.025, 0.012), (150, 170, 200))
@@ -194,12 +200,7 @@ def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
     the tube gate leaves the box's voxels out (less than 70 % kept), so a fresh chain through
     the whole cloud is tried; it goes by the box and explains the tube's own points worse, so
     the warm chain is kept and stays on the DLO."""
-    rig, frames = sequence("s", frames=4, step_m=(0.0, 0.0, 0.0))
-    truth = frames[0][2]
-    length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
-    tracker = Tracker(curve_params(held_length_m=length), rig.calibration)
-    for frame, reply, _, _ in frames[:2]:
-        assert tracker.track(frame, reply).status == "tracked"
+    rig, frames, tracker, _ = still_s_tracked(4)
     for i, (_, _, truth, scene) in enumerate(frames[2:], start=2):
         middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
         box = ts.Box((middle[0], middle[1], middle[2] + 0.04), (0.03, 0.02, 0.015), scene.dlo.color_bgr)
