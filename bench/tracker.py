@@ -114,13 +114,13 @@ def latency(args):
         fast, shape = time_pipeline(rig, frames, params, args.passes)
         lit = time_literal(rig, frames, params, args.literal_passes)
         job_fast, job_shape = time_pipeline(rig, frames, job_params, args.passes)
-        curve_fast, curve_shape = time_pipeline(rig, frames, job_params.replace(shape_model="curve"), args.passes)
-        table("pipeline with the job defaults (axis, ratio 2.0, tube gate)", job_fast)
-        j50, j99 = stats(job_fast["total"])
-        print(f"  job defaults: p50 {j50:.2f} / p99 {j99:.2f} ms; {job_shape.message}")
-        table("pipeline with the job defaults and shape_model: curve", curve_fast)
-        c50, c99 = stats(curve_fast["total"])
-        print(f"  curve model: p50 {c50:.2f} / p99 {c99:.2f} ms; {curve_shape.message}")
+        poly_fast, poly_shape = time_pipeline(rig, frames, job_params.replace(shape_model="polynomial"), args.passes)
+        table("pipeline with the job defaults (axis, ratio 2.0, tube gate, the curve model)", job_fast)
+        c50, c99 = stats(job_fast["total"])
+        print(f"  job defaults (curve model): p50 {c50:.2f} / p99 {c99:.2f} ms; {job_shape.message}")
+        table("pipeline with the job defaults and shape_model: polynomial", poly_fast)
+        j50, j99 = stats(poly_fast["total"])
+        print(f"  polynomial: p50 {j50:.2f} / p99 {j99:.2f} ms; {poly_shape.message}")
         table("pipeline (cell.tracker.Tracker)", fast)
         table("literal transcription (cell.tracker.literal)", lit)
         f50, f99 = stats(fast["total"])
@@ -129,13 +129,13 @@ def latency(args):
               f"p99 {l99:.2f} ms; literal / pipeline = {l50 / f50:.1f}x at p50, {l99 / f99:.1f}x at p99")
         print(f"  last frame: {shape.message}; counts {shape.counts}")
         checks = [(f"{q} < {limit:g} ms", {"p50": f50, "p99": f99}[q] < limit) for q, limit in TARGETS[(width, height)].items()]
-        checks += [(f"{q} < {limit:g} ms with the job defaults", {"p50": j50, "p99": j99}[q] < limit)
+        checks += [(f"{q} < {limit:g} ms with the job defaults' polynomial", {"p50": j50, "p99": j99}[q] < limit)
                    for q, limit in TARGETS[(width, height)].items()]
-        checks += [(f"{q} < {limit:g} ms with the curve model", {"p50": c50, "p99": c99}[q] < limit)
+        checks += [(f"{q} < {limit:g} ms with the job defaults (the curve model)", {"p50": c50, "p99": c99}[q] < limit)
                    for q, limit in CURVE_TARGETS[(width, height)].items()]
         checks.append((f">= {MIN_RATIO:g}x faster than the literal path", l50 / f50 >= MIN_RATIO))
-        print(f"  curve model: literal / curve = {l50 / c50:.1f}x at p50, {l99 / c99:.1f}x at p99")
-        checks.append((f">= {MIN_RATIO:g}x faster than the literal path with the curve model",
+        print(f"  job defaults (curve model): literal / curve = {l50 / c50:.1f}x at p50, {l99 / c99:.1f}x at p99")
+        checks.append((f">= {MIN_RATIO:g}x faster than the literal path with the job defaults (the curve model)",
                        min(l50 / c50, l99 / c99) >= MIN_RATIO))
         for what, good in checks:
             print(f"  target {what}: {'met' if good else 'MISSED'}")

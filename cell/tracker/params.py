@@ -35,7 +35,7 @@ PRESETS = {
     "thesis": dict(fit_frame="camera", outlier_std_ratio=0.1, centreline="surface", gate="none",
                    shape_model="polynomial"),
     "project": dict(fit_frame="grippers", outlier_std_ratio=2.0, centreline="axis", gate="tube",
-                    shape_model="polynomial"),
+                    shape_model="curve"),
 }
 
 

@@ -42,7 +42,9 @@ def test_the_slice_is_deterministic_and_the_thesis_is_measured_on_the_same_frame
     again = evaluate_job(str(ROOT / "jobs" / "quadratic_dlo8.yaml"), [SCENARIOS["clean"]],
                          [METHODS["default"], METHODS["thesis"]], FRAMES)
     first = [r for r in records if r.job == "quadratic_dlo8" and r.scenario == "clean"]
-    strip = lambda rs: [(r.method, r.k, r.status, r.mean_mm, r.max_mm, r.coverage, r.amse_xy_cm2) for r in rs]  # noqa: E731
+    # repr: exact for floats, and the curve model's nan AMSE equals itself
+    strip = lambda rs: [(r.method, r.k, r.status, r.mean_mm, r.max_mm, r.coverage, repr(r.amse_xy_cm2))  # noqa: E731
+                        for r in rs]
     assert strip(again) == strip(first)
     runs = summaries(records)
     # the thesis's pipeline fits the visible surface: a few millimetres off the axis

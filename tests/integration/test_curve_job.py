@@ -1,5 +1,5 @@
-"""A job with `shape_model: curve` through `cell run` on the simulated cell: what the curve
-model knows (its length against the held length, the longest unseen stretch) reaches the
+"""The main job through `cell run` on the simulated cell, with the default shape model (the
+curve): what the curve model knows (its length against the held length, the longest unseen stretch) reaches the
 log, the dashboard's lines and `cell report`, and the shape's empty polynomial
 coefficients break none of them, nor Foxglove's line. A log written before those fields
 existed still decodes (with nan)."""
@@ -25,11 +25,9 @@ JOB = ROOT / "jobs" / "quadratic_dlo8.yaml"
 
 
 def test_a_curve_job_runs_logs_and_reports(tmp_path, capsys):
-    text = JOB.read_text().replace("tracker:\n", "tracker:\n  shape_model: curve\n", 1)
-    job = tmp_path / "quadratic_dlo8_curve.yaml"
-    job.write_text(text.replace("name: quadratic_dlo8", "name: quadratic_dlo8_curve"))
+    assert "shape_model" not in JOB.read_text()  # the default's, the curve
     logs = tmp_path / "logs"
-    code = main(["run", str(job), "--no-dashboard", "--duration", "2", "--log-dir", str(logs),
+    code = main(["run", str(JOB), "--no-dashboard", "--duration", "2", "--log-dir", str(logs),
                  "--calibration", str(tmp_path / "calibration.yaml")])
     assert code == 0
     lines = capsys.readouterr().out

@@ -190,9 +190,13 @@ def test_a_lost_track_recovers_from_the_spanning_tree():
     assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
 
 
-def test_the_curve_is_selectable_by_name_and_the_polynomial_stays():
-    assert curve_params().shape_model == "curve" and curve_params().stateful
-    assert ts.params_for("DLO7").shape_model == "polynomial"
+def test_the_curve_is_the_default_and_the_polynomial_stays_selectable():
+    from cell.tracker import TrackerParams
+
+    assert TrackerParams().shape_model == "curve" and TrackerParams().stateful
+    assert TrackerParams(shape_model="polynomial").shape_model == "polynomial"
+    assert TrackerParams(preset="thesis").shape_model == "polynomial"
+    assert ts.params_for("DLO7").shape_model == "polynomial"  # the thesis's set
 
 
 def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
