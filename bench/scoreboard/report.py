@@ -161,19 +161,20 @@ def criteria(runs, scenarios, method_names) -> Table:
 
 
 def amse(runs, jobs_meta, scenarios) -> Table:
-    """Our AMSE next to the thesis's, where the thesis reports one."""
+    """Our AMSE next to the thesis's, where the thesis reports one: the thesis's pipeline and the
+    default's tracker with the polynomials (the curve model, the default, has no fit residual)."""
     rows = []
     for job, experiment in jobs_meta:
         for sc in scenarios:
             ref = thesis_amse(job, experiment, sc.name)
-            t, d = runs.get((job, sc.name, "thesis")), runs.get((job, sc.name, "default"))
+            t, d = runs.get((job, sc.name, "thesis")), runs.get((job, sc.name, "polynomial"))
             if ref is None or t is None:
                 continue
             label = sc.name if sc.name != occluded_scenario(job, experiment) else f"{sc.name} (thesis: with occlusion)"
             rows.append((job, label, f"{ref[0]:g} / {ref[1]:g}", f"{t.amse_xy_cm2:.3f} / {t.amse_xz_cm2:.3f}",
                          f"{d.amse_xy_cm2:.3f} / {d.amse_xz_cm2:.3f}" if d else "-"))
     return Table("amse", "AMSE_xy / AMSE_xz (cm², the fit residual) against the thesis (tables 6.4, 6.7, 6.10, 6.12)",
-                 ("job", "scenario", "thesis", "`thesis` here", "`default` here"), tuple(rows))
+                 ("job", "scenario", "thesis", "`thesis` here", "`polynomial` here"), tuple(rows))
 
 
 def timing(runs, records, jobs, methods) -> tuple[Table, Table]:
