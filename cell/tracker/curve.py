@@ -11,10 +11,11 @@ past a gripper, a stray blob) off it, as TrackDLO's and CDCPD's initialisations 
 last shape, the chain starts from it moved with the grippers (`cell.tracker.prior`).
 
 Registration. A few EM steps in the manner of CPD: the E-step softly assigns each cloud
-point to the nodes (Gaussian of width sigma, a uniform share for outliers); the M-step moves
-every node at once by one banded linear solve that balances
+point to the nodes (Gaussian of width sigma, a uniform share for outliers; the depth
+weighs DEPTH_WEIGHT of the image coordinates); the M-step moves every node at once by
+banded linear solves (one for x and y, one for z) that balance
 
-    the assigned points   sum_mk P_mk |x_m - y_k|^2 / sigma^2
+    the assigned points   sum_mk P_mk |W (x_m - y_k)|^2 / sigma^2,  W = diag(1, 1, sqrt(DEPTH_WEIGHT))
     bending               curve_bending / s0^2 (v / l)^3 sum_k |y_k-1 - 2 y_k + y_k+1|^2
     length                curve_stretch / s0^2 * sum_k |(y_k+1 - y_k) - l t_k|^2
     the grip points       |y_0 - g_right|^2 / grip_sigma^2, |y_K-1 - g_left|^2 / grip_sigma^2
@@ -24,7 +25,7 @@ where l is the held length over the links, t_k the link's direction at the last 
 length term made linear), v the voxel size and s0 the noise floor (a third of a voxel). sigma shrinks from
 the start's misfit to that floor. Nodes no point is assigned to (a hand, an arm, a box of
 the DLO's colour) follow bending and length alone: the gap is bridged. The cost is a
-(points x nodes) Gaussian and one 40 x 40 solve per step, a few tens of microseconds each.
+(points x nodes) Gaussian and two 40 x 40 solves per step, a few tens of microseconds each.
 """
 
 from __future__ import annotations
@@ -49,6 +50,12 @@ WARM_STEPS, COLD_STEPS, STEP_TOL_M = 10, 30, 3e-4
 #: there as a DLO does, rather than bulge any way. A warm start keeps the last shape's
 #: instead: an end under an arm, a stiff hose arched up under a hand do not hang
 SAG_M = 1.5e-4
+#: the weight of a point's depth (the camera frame's z) against its image coordinates (x, y),
+#: in the E-step's distances and in the M-step's pull alike: a D435's depth is noisier than
+#: where the pixel lies, and a translucent hose's stray depths (pass-through, hole edges) are
+#: off along the ray. A tenth: 119 of the scoreboard's 140 bounded runs within the bounds,
+#: 108 with 1; with 0.25 the translucent quadratic_dlo4's clean run reached 11.6 mm (0.1: 9.1)
+DEPTH_WEIGHT = 0.1
 
 
 @dataclass(frozen=True)
@@ -115,7 +122,8 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     """EM registration of the chain `start_cam_m` (K, 3) onto the points; returns the nodes
     and the steps taken. `length_m` None: the links keep the chain's own length. `down_cam`:
     gravity's direction in the camera frame (unit vector), if known."""
-    x = np.asarray(points_cam_m, float).reshape(-1, 3)
+    w = np.array([1.0, 1.0, np.sqrt(DEPTH_WEIGHT)])
+    x = np.asarray(points_cam_m, float).reshape(-1, 3) * w
     y = np.asarray(start_cam_m, float).copy()
     k = len(y)
     floor2 = (params.voxel_size_m / 3.0) ** 2
@@ -142,7 +150,7 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     # an outlier only beyond six sigma
     extent = np.maximum(np.ptp(x, axis=0), params.voxel_size_m) if len(x) else np.full(3, params.voxel_size_m)
     outlier = (2.0 * np.pi) ** 1.5 * OUTLIER_WEIGHT / (1.0 - OUTLIER_WEIGHT) * k / float(np.prod(extent))
-    d2m = squared_distances(x, y, xx)
+    d2m = squared_distances(x, y * w, xx)
     # the start's misfit, robust to the points it should ignore (a free end, a blob)
     sigma2 = max(float(np.median(d2m.min(axis=1))) if len(x) else floor2, floor2)
     taken = 0
@@ -156,15 +164,18 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         norms = np.sqrt(np.einsum("kd,kd->k", links, links))
         link_m = (length_m if length_m is not None else float(norms.sum())) / (k - 1)
         pull = (stretch * link_m) * links / np.maximum(norms, 1e-12)[:, None]
-        a = fixed.copy()
-        a.flat[diagonal] += p1 / sigma2
-        rhs = target + px / sigma2
+        rhs = target + px * w / sigma2
         rhs[:-1] -= pull  # d1' (l t): each link pulls its two nodes apart
         rhs[1:] += pull
-        new = _solve_spd(a, rhs)
+        # the coordinates part only in how much the points weigh: one solve for x, y, one for z
+        new = np.empty_like(y)
+        for columns, weight in ((slice(0, 2), 1.0), (slice(2, 3), DEPTH_WEIGHT)):
+            a = fixed.copy()
+            a.flat[diagonal] += p1 * weight / sigma2
+            new[:, columns] = _solve_spd(a, rhs[:, columns])
         moved = float(np.abs(new - y).max())
         y = new
-        d2m = squared_distances(x, y, xx)
+        d2m = squared_distances(x, y * w, xx)
         # the M-step's own width (CPD's update) at the new nodes, never wider than before
         # (points it let in would widen it further: a free end, a blob), above the floor
         n_p = float(p1.sum())

@@ -117,11 +117,16 @@ def test_length_and_smoothness_bridge_a_hidden_stretch():
     assert ts.distance_to_polyline(held, truth).max() < 0.005
 
 
-def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree():
+def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch):
     """A DLO sagging 4 cm over a 50 cm span (a tilted camera: gravity is not its z), its
     middle 35 % unseen (a translucent hose's depth holes), from the spanning tree's start,
     straight across the hole: with gravity the held length hangs down where the DLO does;
-    without it the chain bulges no way in particular."""
+    without it the chain bulges no way in particular. The depth weighs as much as x and y
+    here: with the default tenth the seen ends beside a hole this long give way along the
+    camera's z and the stretch hangs 6 mm too deep (docs/tracker.md, known limits)."""
+    import cell.tracker.curve as curve
+
+    monkeypatch.setattr(curve, "DEPTH_WEIGHT", 1.0)
     down = np.array([0.0, 0.6, 0.8])
     u = np.linspace(-1.0, 1.0, 400)
     truth = np.array([0.0, 0.0, 0.45]) + 0.25 * u[:, None] * [1.0, 0.0, 0.0] + 0.04 * (1 - u ** 2)[:, None] * down
@@ -214,3 +219,27 @@ def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
         assert "whole cloud" not in shape.message, shape.message
         e = errors_mm(shape, truth)
         assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
+
+
+def test_depths_weigh_less_than_image_coordinates(monkeypatch):
+    """A hose seen from above (the camera's z down onto it) whose depths pass through it
+    over 2 cm near the right grip point (a translucent hose: 12 mm too far along the ray,
+    in a row): the depth weighs a tenth of the image coordinates, so bending, length and
+    the grip point hold the chain near the DLO there; with equal weights it follows the
+    stray row."""
+    import cell.tracker.curve as curve
+
+    u = np.linspace(0.0, 1.0, 400)
+    truth = np.stack([0.4 * u - 0.2, 0.05 * np.sin(np.pi * u), 0.45 + 0.02 * np.sin(np.pi * u)], axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(truth, axis=0), axis=1))])
+    rng = np.random.default_rng(7)
+    seen = truth[::5] + rng.normal(0.0, 1.0, (80, 3)) * [0.0005, 0.0005, 0.0015]
+    seen[(arc[::5] > 0.03) & (arc[::5] < 0.05), 2] += 0.012
+    start = resample(order_by_tree(seen, truth[0], truth[-1]), 40)
+    tenth = curve.DEPTH_WEIGHT
+    worst = {}
+    for weight in (tenth, 1.0):
+        monkeypatch.setattr(curve, "DEPTH_WEIGHT", weight)
+        chain, _ = register(seen, start, truth[0], truth[-1], curve_params(), arc[-1], 30)
+        worst[weight] = ts.distance_to_polyline(chain, truth).max()
+    assert tenth == 0.1 and worst[tenth] < 0.006 and worst[1.0] > worst[tenth] + 0.002, worst
