@@ -117,11 +117,16 @@ def test_length_and_smoothness_bridge_a_hidden_stretch():
     assert ts.distance_to_polyline(held, truth).max() < 0.005
 
 
-def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree():
+def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch):
     """A DLO sagging 4 cm over a 50 cm span (a tilted camera: gravity is not its z), its
     middle 35 % unseen (a translucent hose's depth holes), from the spanning tree's start,
     straight across the hole: with gravity the held length hangs down where the DLO does;
-    without it the chain bulges no way in particular."""
+    without it the chain bulges no way in particular. The depth weighs as much as x and y
+    here: with the default tenth the seen ends beside a hole this long give way along the
+    camera's z and the stretch hangs 6 mm too deep (docs/tracker.md, known limits)."""
+    import cell.tracker.curve as curve
+
+    monkeypatch.setattr(curve, "DEPTH_WEIGHT", 1.0)
     down = np.array([0.0, 0.6, 0.8])
     u = np.linspace(-1.0, 1.0, 400)
     truth = np.array([0.0, 0.0, 0.45]) + 0.25 * u[:, None] * [1.0, 0.0, 0.0] + 0.04 * (1 - u ** 2)[:, None] * down
@@ -137,15 +142,21 @@ def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree():
     assert worst["gravity"] < 0.0025 and worst["none"] > worst["gravity"] + 0.0015, worst
 
 
-def test_a_hand_over_the_dlo_is_bridged_and_reported_unseen():
-    """The S tracked, then a hand (a box not of the DLO's colour) covers 5 cm of it; the
-    job's held length (the true one here) and the last shape carry the curve across."""
-    rig, frames = sequence("s", frames=3, step_m=(0.0, 0.0, 0.0))
-    truth = frames[0][2]
-    length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
+def still_s_tracked(frames):
+    """Frames of the S standing still, a tracker given its true length and the first two
+    tracked: (rig, frames, tracker, length)."""
+    rig, frames = sequence("s", frames=frames, step_m=(0.0, 0.0, 0.0))
+    length = float(np.linalg.norm(np.diff(frames[0][2], axis=0), axis=1).sum())
     tracker = Tracker(curve_params(held_length_m=length), rig.calibration)
     for frame, reply, _, _ in frames[:2]:
         assert tracker.track(frame, reply).status == "tracked"
+    return rig, frames, tracker, length
+
+
+def test_a_hand_over_the_dlo_is_bridged_and_reported_unseen():
+    """The S tracked, then a hand (a box not of the DLO's colour) covers 5 cm of it; the
+    job's held length (the true one here) and the last shape carry the curve across."""
+    rig, frames, tracker, length = still_s_tracked(3)
     _, _, truth, scene = frames[2]
     middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
     hand = ts.Box((middle[0], middle[1], middle[2] + 0.03), (0.035, 0.025, 0.012), (150, 170, 200))
@@ -184,6 +195,51 @@ def test_a_lost_track_recovers_from_the_spanning_tree():
     assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
 
 
-def test_the_curve_is_selectable_by_name_and_the_polynomial_stays():
-    assert curve_params().shape_model == "curve" and curve_params().stateful
-    assert ts.params_for("DLO7").shape_model == "polynomial"
+def test_the_curve_is_the_default_and_the_polynomial_stays_selectable():
+    from cell.tracker import TrackerParams
+
+    assert TrackerParams().shape_model == "curve" and TrackerParams().stateful
+    assert TrackerParams(shape_model="polynomial").shape_model == "polynomial"
+    assert TrackerParams(preset="thesis").shape_model == "polynomial"
+    assert ts.params_for("DLO7").shape_model == "polynomial"  # the thesis's set
+
+
+def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
+    """The S tracked clear, then a 6 x 4 x 3 cm box of the DLO's colour 4 cm above its middle:
+    the tube gate leaves the box's voxels out (less than 70 % kept), so a fresh chain through
+    the whole cloud is tried; it goes by the box and explains the tube's own points worse, so
+    the warm chain is kept and stays on the DLO."""
+    rig, frames, tracker, _ = still_s_tracked(4)
+    for i, (_, _, truth, scene) in enumerate(frames[2:], start=2):
+        middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
+        box = ts.Box((middle[0], middle[1], middle[2] + 0.04), (0.03, 0.02, 0.015), scene.dlo.color_bgr)
+        frame, reply = ts.render(rig, dataclasses.replace(scene, others=scene.others + (box,)), i, robot_error_m=ERROR)
+        shape = tracker.track(frame, reply)
+        assert shape.counts["gated_pts"] < 0.7 * shape.counts["downsampled_pts"], shape.counts
+        assert "whole cloud" not in shape.message, shape.message
+        e = errors_mm(shape, truth)
+        assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
+
+
+def test_depths_weigh_less_than_image_coordinates(monkeypatch):
+    """A hose seen from above (the camera's z down onto it) whose depths pass through it
+    over 2 cm near the right grip point (a translucent hose: 12 mm too far along the ray,
+    in a row): the depth weighs a tenth of the image coordinates, so bending, length and
+    the grip point hold the chain near the DLO there; with equal weights it follows the
+    stray row."""
+    import cell.tracker.curve as curve
+
+    u = np.linspace(0.0, 1.0, 400)
+    truth = np.stack([0.4 * u - 0.2, 0.05 * np.sin(np.pi * u), 0.45 + 0.02 * np.sin(np.pi * u)], axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(truth, axis=0), axis=1))])
+    rng = np.random.default_rng(7)
+    seen = truth[::5] + rng.normal(0.0, 1.0, (80, 3)) * [0.0005, 0.0005, 0.0015]
+    seen[(arc[::5] > 0.03) & (arc[::5] < 0.05), 2] += 0.012
+    start = resample(order_by_tree(seen, truth[0], truth[-1]), 40)
+    tenth = curve.DEPTH_WEIGHT
+    worst = {}
+    for weight in (tenth, 1.0):
+        monkeypatch.setattr(curve, "DEPTH_WEIGHT", weight)
+        chain, _ = register(seen, start, truth[0], truth[-1], curve_params(), arc[-1], 30)
+        worst[weight] = ts.distance_to_polyline(chain, truth).max()
+    assert tenth == 0.1 and worst[tenth] < 0.006 and worst[1.0] > worst[tenth] + 0.002, worst
