@@ -1,6 +1,7 @@
 """`cell run` on recordings of the synthetic cell: the whole loop's cost against the tracker's own.
 
     ./dev bench cell_loop [--frames 150] [--sizes 848x480,1280x720] [--variants NAME,...] [--rounds 3]
+                          [--baseline REV]
 
 Per size, once: a RealSense recording (.db3) of `--frames` frames of the simulated
 cell (grippers where the job's path starts) and a calibration of the simulated
@@ -12,6 +13,9 @@ the dashboard run under a pseudo-terminal of 150x50, so it renders as for an ope
 `f2+live` runs with `--live` and a Foxglove viewer in a process of its own, subscribed to
 every channel and reading everything (tests/live/viewer.py); `f2+server` with `--live` and
 no viewer.
+`--baseline REV` adds, per variant, a column `NAME@REV`: the same run with the cell's
+code of git revision REV (exported into a scratch folder, first on PYTHONPATH), for a
+before/after in one run.
 The variants take turns, `--rounds` times, and each number is the median over the
 rounds: on a shared machine the load changes from one run to the next.
 
@@ -26,8 +30,9 @@ Targets (848x480, full log): >= 90 frames/s; loop ms per frame <= 2.5x the track
 own mean; in-loop p99 <= 2x the standalone p99; with the dashboard >= 95 % of the
 frames/s without; 1280x720 with the dashboard >= 30 frames/s; writer <= 5 ms CPU per
 848x480 frame; format 2's bytes <= 0.75x format 1's; with a live viewer >= 95 % of the
-frames/s without. The machine may be shared: read
-the ratios within one run.
+frames/s without. Each target's number is printed with whether it is met (the variants
+it needs must be among the columns). The machine may be shared: read the ratios within
+one run.
 """
 
 from __future__ import annotations
@@ -71,6 +76,7 @@ class Variant:
     dashboard: bool = False
     extra: tuple[str, ...] = ()  # more `cell run` options (e.g. a live viewer)
     live: bool = False  # `--live` with a viewer (its own process) subscribed to every channel, reading all
+    code: Path = ROOT  # the cell's code this column runs (a baseline revision's export)
 
 
 VARIANTS = (
@@ -96,6 +102,8 @@ class Row:
     p99_ms: float = float("nan")
     bytes_per_frame: float = float("nan")
     writer_cpu_ms: float = float("nan")
+    rtt_p50_ms: float = float("nan")  # the robot's GRIPPERS round trip, as the loop measured it
+    rtt_p99_ms: float = float("nan")
     log: Path | None = None
     extra: dict = field(default_factory=dict)
 
@@ -116,16 +124,17 @@ def sized_job(folder: Path, width: int, height: int) -> Path:
     return path
 
 
-def run_cell(argv: list[str], dashboard: bool) -> tuple[int, str]:
-    """`cell ARGV` in its own process; with the dashboard on a pseudo-terminal. (exit code, its last lines)."""
+def run_cell(argv: list[str], dashboard: bool, code: Path = ROOT) -> tuple[int, str]:
+    """`cell ARGV` in its own process, the cell's code from `code`; with the dashboard on a pseudo-terminal.
+    (exit code, its last lines)."""
     command = [sys.executable, "-m", "cell.cli", *argv]
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(code))  # `-m` puts the working folder first: it is `code` too
     if not dashboard:
-        done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True)
+        done = subprocess.run(command, cwd=code, env=env, capture_output=True, text=True)
         return done.returncode, (done.stdout + done.stderr)[-600:]
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 50, 150, 0, 0))
-    child = subprocess.Popen(command, cwd=ROOT, env=dict(env, TERM="xterm-256color"), stdin=slave, stdout=slave,
+    child = subprocess.Popen(command, cwd=code, env=dict(env, TERM="xterm-256color"), stdin=slave, stdout=slave,
                              stderr=slave, close_fds=True)
     os.close(slave)
     chunks: list[bytes] = []
@@ -169,6 +178,9 @@ def measure(log: Path, row: Row, log_format: int, scratch: Path) -> None:
     latencies = [s.latency_ms.get("total", sum(s.latency_ms.values())) for s in contents.shapes.values()]
     if latencies:
         row.p50_ms, row.p99_ms = (float(v) for v in np.percentile(latencies, [50, 99]))
+    rtts = [reply.rtt_ms for reply in contents.grippers.values()]
+    if rtts:
+        row.rtt_p50_ms, row.rtt_p99_ms = (float(v) for v in np.percentile(rtts, [50, 99]))
     row.bytes_per_frame = log.stat().st_size / max(1, row.frames)
     copy = scratch / f"rewrite-{log_format}-{time.monotonic_ns()}.mcap"
     writer = convert(log, copy, log_format=log_format)
@@ -213,7 +225,7 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
             if not variant.dashboard:
                 argv.append("--no-dashboard")
             viewer = start_viewer(argv) if variant.live else None
-            code, tail = run_cell(argv, variant.dashboard)
+            code, tail = run_cell(argv, variant.dashboard, variant.code)
             message = next((line.strip() for line in tail.splitlines() if line.strip().startswith("cell: ")),
                            tail[-120:])
             row = Row(code, message)
@@ -231,20 +243,23 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
     base = next((r for r in rows.values() if r.log is not None), None)
     alone = standalone(base.log) if base else {}
     table(rows, alone, width, height)
+    targets(rows, alone, width, height)
 
 
 def median_row(rows: list[Row]) -> Row:
     """Each number the median over the rounds; the exit code the worst, the log the first run's."""
     out = Row(max(r.exit_code for r in rows), next((r.message for r in rows if r.exit_code), rows[0].message),
               log=rows[0].log, extra=rows[-1].extra)
-    for name in ("frames", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms"):
+    for name in ("frames", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms", "rtt_p50_ms",
+                 "rtt_p99_ms"):
         setattr(out, name, type(getattr(rows[0], name))(np.median([getattr(r, name) for r in rows])))
     return out
 
 
 def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
     names = list(rows)
-    line = lambda label, cells: print(f"  {label:34s}" + "".join(f"{c:>12s}" for c in cells))  # noqa: E731
+    cell = max(12, 2 + max(len(n) for n in names))
+    line = lambda label, cells: print(f"  {label:34s}" + "".join(f"{c:>{cell}s}" for c in cells))  # noqa: E731
     line("", names)
     line("exit code", [str(rows[n].exit_code) for n in names])
     line("frames", [str(rows[n].frames) for n in names])
@@ -256,6 +271,7 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
     line("in-loop tracker p99 ms", [f"{rows[n].p99_ms:.2f}" for n in names])
     p99 = alone.get("p99_ms", float("nan"))
     line("  p99 / standalone p99", [f"{rows[n].p99_ms / p99:.2f}x" for n in names])
+    line("robot round trip p50 / p99 ms", [f"{rows[n].rtt_p50_ms:.2f}/{rows[n].rtt_p99_ms:.1f}" for n in names])
     line("writer CPU ms per frame", [f"{rows[n].writer_cpu_ms:.2f}" for n in names])
     line("log kB per frame", [f"{rows[n].bytes_per_frame / 1e3:.0f}" for n in names])
     if alone:
@@ -269,9 +285,13 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
             print(f"  {name} (last round): the viewer received {sum(v['messages'] for v in got.values())} messages, "
                   f"{sum(v['bytes'] for v in got.values()) / 1e6:.0f} MB; {rows[name].extra['live']}")
     ratios = []
-    pairs = [(a, b) for a in names for b in names if b == a + "+dash"]
+    pairs = [(a, b) for a in names for b in names if b == a + "+dash" or ("@" in a and b == a.replace("@", "+dash@"))]
     for plain, dash in pairs:
         ratios.append(f"{dash} / {plain} frames/s {rows[dash].fps / rows[plain].fps:.2f}")
+    for name in names:
+        now = name.partition("@")[0]
+        if "@" in name and now in rows:
+            ratios.append(f"{now} / {name} frames/s {rows[now].fps / rows[name].fps:.2f}")
     if "f2+live" in rows and "f2" in rows:
         ratios.append(f"f2+live / f2 frames/s {rows['f2+live'].fps / rows['f2'].fps:.2f} (target >= 0.95)")
     if "f1" in rows and "f2" in rows:
@@ -281,6 +301,45 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
         print("  " + "; ".join(ratios))
 
 
+def targets(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
+    """Each target this size and these columns can judge: its number, its bound, met or not."""
+    checks = []  # (what, number text, met)
+
+    def check(what: str, value: float, bound: float, at_least: bool, unit: str = "") -> None:
+        met = value >= bound if at_least else value <= bound
+        checks.append((f"{what} {'>=' if at_least else '<='} {bound:g}{unit}", f"{value:.2f}{unit}", met))
+
+    f2, dash = rows.get("f2"), rows.get("f2+dash")
+    if (width, height) == (848, 480) and f2 is not None:
+        check("f2 frames/s", f2.fps, 90, True)
+        if alone:
+            check("f2 loop ms / tracker's own mean", f2.loop_ms / alone["mean_ms"], 2.5, False, "x")
+            check("f2 in-loop p99 / standalone p99", f2.p99_ms / alone["p99_ms"], 2.0, False, "x")
+        check("f2 writer CPU ms per frame", f2.writer_cpu_ms, 5.0, False)
+        if dash is not None:
+            check("f2+dash / f2 frames/s", dash.fps / f2.fps, 0.95, True)
+        if "f2+live" in rows:
+            check("f2+live / f2 frames/s", rows["f2+live"].fps / f2.fps, 0.95, True)
+        if "f1" in rows:
+            check("f2 / f1 log bytes", f2.bytes_per_frame / rows["f1"].bytes_per_frame, 0.75, False)
+    if (width, height) == (1280, 720) and dash is not None:
+        check("f2+dash frames/s", dash.fps, 30, True)
+    if checks:
+        print(f"  targets at {width}x{height}:")
+    for what, value, met in checks:
+        print(f"    {what:44s} {value:>10s}  {'met' if met else 'NOT met'}")
+
+
+def with_baseline(variants: tuple[Variant, ...], revision: str, folder: Path) -> tuple[Variant, ...]:
+    """The variants, and each again on the cell's code at git `revision` (exported into `folder`)."""
+    code = folder / "baseline"
+    code.mkdir()
+    archive = subprocess.run(["git", "archive", revision, "cell"], cwd=ROOT, capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(code)], input=archive, check=True)
+    return variants + tuple(Variant(f"{v.name}@{revision}", v.log_format, v.dashboard, v.extra, v.live, code)
+                            for v in variants)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150)
@@ -288,12 +347,15 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=3, help="runs of each variant, taking turns (medians)")
     parser.add_argument("--variants", default=",".join(v.name for v in VARIANTS),
                         help=f"columns, of {', '.join(v.name for v in VARIANTS)}")
+    parser.add_argument("--baseline", metavar="REV", help="each variant again on the cell's code at git revision REV")
     args = parser.parse_args()
     chosen = tuple(v for v in VARIANTS if v.name in args.variants.split(","))
     print(f"cell_loop: {args.frames} frames per recording, variants {', '.join(v.name for v in chosen)}, "
           f"{args.rounds} rounds; "
           f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     with tempfile.TemporaryDirectory(prefix="cell_loop_") as tmp:
+        if args.baseline:
+            chosen = with_baseline(chosen, args.baseline, Path(tmp))
         for size in args.sizes.split(","):
             width, height = (int(v) for v in size.split("x"))
             bench_size(width, height, args.frames, chosen, args.rounds, Path(tmp))

@@ -1,10 +1,14 @@
 """Build the parts one job runs on — the real cell or the simulated one.
 
-`--robot sim` starts the robot simulator in-process on loopback (real TCP);
-`--camera sim` renders the synthetic cell through pyrealsense2's software
-device. The synthetic scene follows the simulator's true clamp poses, or, with
-an external robot (`--robot HOST:PORT`), the grip points that robot reports
-(orientations from the job's path at the nearest path progress).
+`--robot sim` starts the robot simulator on loopback (real TCP): in a process
+of its own, as a controller is another machine, so that it never competes with
+the tracking loop for the interpreter lock; with `--camera sim` in the cell's
+process instead, since the synthetic scene renders the simulator's true clamp
+poses on every frame. `--camera sim` renders the synthetic cell through
+pyrealsense2's software device. The synthetic scene follows the simulator's
+true clamp poses, or, with an external robot (`--robot HOST:PORT`), the grip
+points that robot reports (orientations from the job's path at the nearest
+path progress).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from cell.camera import Faults as CameraFaults
 from cell.camera import CameraGeometry, open_camera
 from cell.rapid.client import RobotClient, parse_address
 from cell.rapid.errors import RobotLinkError
+from cell.rapid.sim_process import SimulatorProcess
 from cell.rapid.simulator import Faults as RobotFaults
 from cell.rapid.simulator import RobotSimulator
 from cell.rapid.trajectory import Trajectory
@@ -154,9 +159,12 @@ def new_log_path(log_dir: str | Path, job_name: str) -> Path:
 
 
 def _robot(job, options: RunOptions):
-    """(simulator or None, client, address text, clamp pose feed)."""
+    """(simulator or None, client, address text, clamp pose feed or None)."""
     robot = job.robot
-    if options.robot == "sim":
+    if options.robot == "sim" and options.camera != "sim":
+        simulator, feed = SimulatorProcess(job, faults=options.robot_faults).start(), None
+        host, port = simulator.address
+    elif options.robot == "sim":
         simulator = RobotSimulator(job, host="127.0.0.1", port=0, faults=options.robot_faults).start()
         host, port = simulator.address
         feed = _SimulatorPoses(simulator)

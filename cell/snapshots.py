@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from cell.dashboard import CameraSummary, RobotSummary, Snapshot, TrackerSummary
@@ -18,6 +20,36 @@ def _fps(times_s) -> float:
         return float("nan")
     span = times_s[-1] - times_s[0]
     return (len(times_s) - 1) / span if span > 0 else float("nan")
+
+
+class LatestSnapshot:
+    """The supervisor's `on_change`: keeps a recent snapshot for the dashboard, cheaply.
+
+    The supervisor reports a change on every frame, but the dashboard shows a few
+    screens a second; building a snapshot (percentiles over the recent replies and
+    shapes) on every frame cost the tracking loop about half a millisecond. A frame
+    refreshes it at most every `min_interval_s`; a state change or a new event at
+    once, so what the operator reads is never behind the job's own story.
+    """
+
+    def __init__(self, min_interval_s: float = 0.1, clock=time.monotonic):
+        self.min_interval_s = min_interval_s
+        self._clock = clock
+        self._snapshot: Snapshot | None = None
+        self._built_s = float("-inf")
+        self._key: tuple | None = None
+
+    def __call__(self, supervisor, *, force: bool = False) -> None:
+        events = supervisor.telemetry.events
+        key = (supervisor.state, events[-1] if events else None)
+        now = self._clock()
+        if force or key != self._key or now - self._built_s >= self.min_interval_s:
+            self._snapshot, self._built_s, self._key = snapshot_of(supervisor), now, key
+
+    def get(self) -> Snapshot:
+        if self._snapshot is None:
+            raise LookupError("no snapshot published yet")
+        return self._snapshot
 
 
 def snapshot_of(supervisor) -> Snapshot:

@@ -244,3 +244,43 @@ def test_the_tracker_panel_shows_the_length_against_the_held_length_and_the_unse
                            held_length_mm=520.0, unseen_mm=43.6)
     text = shown(a_snapshot(tracker=curve))
     assert "512 of 520 mm held" in text and "unseen  44 mm at most" in text and "xy — xz — cm²" in text
+
+
+def test_the_published_snapshot_follows_frames_at_its_rate_and_states_and_events_at_once():
+    """The supervisor reports every frame; a snapshot is built at most every min_interval_s for frames,
+    at once for a new state or event, and on demand at the end."""
+    from types import SimpleNamespace
+
+    from cell.job import load_job
+    from cell.snapshots import LatestSnapshot
+    from cell.supervisor import CellParts, Supervisor
+
+    now = [100.0]
+    clock = lambda: now[0]  # noqa: E731
+    parts = CellParts(camera=None, robot=None, robot_address="127.0.0.1:1025", log=SimpleNamespace(path="job.mcap"),
+                      calibrate=None, make_tracker=None)
+    publish = LatestSnapshot(min_interval_s=0.1, clock=clock)
+    supervisor = Supervisor(load_job("jobs/quadratic_dlo8.yaml"), parts, on_change=publish, clock=clock)
+    with pytest.raises(LookupError):
+        publish.get()
+    publish(supervisor)
+    assert publish.get().camera.frames == 0
+    for _ in range(5):  # five frames within the interval: the screen may lag them
+        supervisor.telemetry.frames += 1
+        now[0] += 0.01
+        publish(supervisor)
+    assert publish.get().camera.frames == 0
+    now[0] += 0.05
+    publish(supervisor)
+    assert publish.get().camera.frames == 5
+    supervisor.telemetry.frames += 1
+    supervisor._note("info", "robot link up")  # an event: shown at once (its own publish)
+    assert publish.get().camera.frames == 6 and publish.get().events[-1][2] == "robot link up"
+    supervisor.telemetry.frames += 1
+    supervisor.begin()  # a state change: shown at once (the log here cannot take it; noted, not raised)
+    assert publish.get().state == "configuring_camera" and publish.get().camera.frames == 7
+    supervisor.telemetry.frames += 1
+    publish(supervisor)
+    assert publish.get().camera.frames == 7
+    publish(supervisor, force=True)
+    assert publish.get().camera.frames == 8

@@ -17,7 +17,7 @@ from cell.dashboard import DashboardRunner
 from cell.exit_codes import ExitCode
 from cell.job import load_job
 from cell.signals import StopSignals
-from cell.snapshots import snapshot_of
+from cell.snapshots import LatestSnapshot
 from cell.supervisor import Supervisor
 from cell.text import printable
 
@@ -59,19 +59,16 @@ def _run(args, stop: StopSignals, overrides: dict) -> int:
     console = Console(force_terminal=False) if args.no_dashboard else Console()
     if not console.is_terminal and job.description:  # on a terminal the dashboard's header shows it
         print(f"job {job.name}: {printable(job.description)}", flush=True)
-    latest = {}
-
-    def publish(supervisor: Supervisor) -> None:
-        latest["snapshot"] = snapshot_of(supervisor)
-
+    publish = LatestSnapshot()
     supervisor = Supervisor(job, parts, duration_s=args.duration, on_change=publish)
     stop.forward_to(supervisor.request_stop)
     publish(supervisor)
-    runner = DashboardRunner(console, lambda: latest["snapshot"], refresh_hz=2)
+    runner = DashboardRunner(console, publish.get, refresh_hz=2)
     runner.start()
     try:
         result = supervisor.run()
     finally:
+        publish(supervisor, force=True)  # the final screen shows the job's last frame
         runner.stop()
         _closed(live, None)
     stream = sys.stdout if result.exit_code == 0 else sys.stderr

@@ -150,7 +150,10 @@ class RobotClient:
             self._poison()
             raise self._lost(f"robot {self.address} connection broke after {_ms(t0)} while sending "
                              f"{command_name(command)}: {exc.strerror or exc}", 0) from None
-        header = self._receive(HEADER_BYTES, command, t0)
+        # one read for the whole reply where it has arrived whole (a reply is one send): every blocking
+        # call gives the interpreter lock away, and getting it back can wait for another thread's turn
+        received = self._receive(HEADER_BYTES, command, t0, up_to=HEADER_BYTES + _success_payload_bytes(command))
+        header, early = received[:HEADER_BYTES], received[HEADER_BYTES:]
         echo, status = HEADER.unpack(header)
         if echo != command:
             self._poison()
@@ -158,7 +161,10 @@ class RobotClient:
                             f"{command_name(echo)} after {_ms(t0)}; connection dropped", command, echo)
         try:
             size = payload_bytes(echo, status)
-            payload = decode_payload(echo, status, self._receive(size, command, t0, len(header)) if size else b"")
+            if len(early) > size:
+                raise MalformedReply(f"{len(early) - size} bytes more than the reply (status {status}) holds")
+            rest = self._receive(size - len(early), command, t0, len(received)) if size > len(early) else b""
+            payload = decode_payload(echo, status, early + rest)
         except MalformedReply as exc:
             self._poison()
             raise MalformedReply(f"robot {self.address} sent a malformed reply to {command_name(command)} "
@@ -184,8 +190,9 @@ class RobotClient:
             raise ConnectionLost(f"robot {self.address} is not connected; cannot send {command_name(command)}")
         return self._sock
 
-    def _receive(self, size: int, command: int, t0: float, already: int = 0) -> bytes:
-        """Exactly `size` bytes before t0 + reply timeout, or a named error."""
+    def _receive(self, size: int, command: int, t0: float, already: int = 0, up_to: int | None = None) -> bytes:
+        """`size` bytes before t0 + reply timeout, or a named error; up to `up_to` bytes where the first
+        read finds that many."""
         sock = self._sock
         assert sock is not None
         deadline = t0 + self.reply_timeout_s
@@ -198,7 +205,7 @@ class RobotClient:
                 # the timeout set at connect is the whole budget; only a split reply needs less
                 if got or already:
                     sock.settimeout(remaining)
-                chunk = sock.recv(size - got)
+                chunk = sock.recv((up_to if up_to is not None and not got else size) - got)
                 if not chunk:
                     self._poison()
                     expected = already + size
@@ -252,6 +259,14 @@ class RobotClient:
 
 
 _STATUS_MEANING = {-1: " (arms not ready or stopped)", -2: " (unknown command)"}
+
+
+def _success_payload_bytes(command: int) -> int:
+    """The payload of the command's successful reply (0 for a command the protocol does not know)."""
+    try:
+        return payload_bytes(command, 0)
+    except MalformedReply:
+        return 0
 
 
 def _ms(t0: float) -> str:

@@ -3,7 +3,9 @@
 Nothing is mocked: the robot simulator serves real TCP on loopback and the synthetic D435i delivers
 through pyrealsense2. Three things are observed, not replaced:
 - the robot simulator outlives the supervisor, as a controller does (the cell's `stop()` is noted,
-  the test ends it), so a test can watch the arms after the job: SHUTDOWN, the watchdog;
+  the test ends it), so a test can watch the arms after the job: SHUTDOWN, the watchdog; with a
+  recording the simulator runs in a process of its own, which the job ends (a test sees what it
+  answered, and that it is gone);
 - the camera's deliveries are recorded (frame numbers), to compare with the log;
 - optionally the tracker is wrapped to raise on one frame, the real tracker underneath.
 """
@@ -22,6 +24,7 @@ import cell.assembly
 import cell.tracker
 from cell.joblog import read_log
 from cell.rapid.protocol import CMD_SHUTDOWN, Phase
+from cell.rapid.sim_process import SimulatorProcess
 from cell.rapid.simulator import RobotSimulator
 from faults_helpers import MAIN_JOB, ROOT, Outcome, cell_env
 
@@ -56,11 +59,19 @@ class KeptSimulator(RobotSimulator):
         return self.phase
 
 
+class WatchedProcess(SimulatorProcess):
+    """The robot simulator's process, as the job starts and stops it; what it answered, once stopped."""
+
+    @property
+    def shutdown_received(self) -> bool:
+        return CMD_SHUTDOWN in (self.commands or [])
+
+
 @dataclass
 class CellRun:
     outcome: Outcome
     log: Path | None
-    simulator: KeptSimulator | None
+    simulator: KeptSimulator | WatchedProcess | None
     delivered: list[int] = field(default_factory=list)  # camera frame numbers, calibration's included
 
     @property
@@ -85,10 +96,11 @@ class Cell:
 
     def __init__(self, tmp_path: Path, calibration: Path):
         self.tmp_path, self.calibration = tmp_path, calibration
-        self.simulators: list[KeptSimulator] = []
+        self.simulators: list[KeptSimulator | WatchedProcess] = []
         self.delivered: list[int] = []
         self._undo: list[tuple[object, str, object]] = []
         self._patch(cell.assembly, "RobotSimulator", self._simulator)
+        self._patch(cell.assembly, "SimulatorProcess", self._simulator_process)
         real_open_camera = cell.assembly.open_camera
 
         def open_camera(*args, **kwargs):
@@ -113,6 +125,11 @@ class Cell:
         simulator = KeptSimulator(*args, **kwargs)
         self.simulators.append(simulator)
         return simulator
+
+    def _simulator_process(self, *args, **kwargs) -> WatchedProcess:
+        process = WatchedProcess(*args, **kwargs)
+        self.simulators.append(process)
+        return process
 
     def fail_tracker_at_call(self, call: int, error: Exception) -> None:
         """For the next run: the real tracker, raising `error` on its `call`-th frame (from 1)."""
@@ -163,7 +180,8 @@ class Cell:
 
     def end_simulators(self) -> None:
         for simulator in self.simulators:
-            simulator.end()
+            if isinstance(simulator, KeptSimulator):
+                simulator.end()
         self.simulators.clear()
 
     def close(self) -> None:

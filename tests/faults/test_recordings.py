@@ -5,6 +5,8 @@ from __future__ import annotations
 import pytest
 
 from cell.joblog import read_log
+from cell.rapid.simulator import Faults
+from cell_harness import WatchedProcess
 from faults_helpers import MAIN_JOB, record_simulated_cell
 
 
@@ -21,6 +23,8 @@ def test_the_end_of_a_recording_ends_the_job_done(cell, recording):
     assert run.delivered == list(range(12))
     assert run.message == f"cell: done: recording ended after {len(log.frames)} frames" and len(log.frames) >= 10
     assert [f.index for f in log.frames] == run.delivered[-len(log.frames):]
+    # the robot simulator ran in a process of its own, answered SHUTDOWN and ended with the job
+    assert isinstance(run.simulator, WatchedProcess) and not run.simulator.alive
     assert run.simulator.shutdown_received
     assert log.seal.outcome == "done" and log.seal.exit_code == 0
     assert [t.dest for t in log.transitions][-2:] == ["shutting_down", "done"]
@@ -38,3 +42,14 @@ def test_a_file_that_is_no_recording_exits_2_before_anything_connects(cell, tmp_
     assert "Traceback" not in run.outcome.err and run.log is None
     assert not (tmp_path / "logs").exists() or not any((tmp_path / "logs").iterdir())
     assert run.simulator is None or not run.simulator.commands  # nothing connected to the robot
+    assert run.simulator is None or not run.simulator.alive
+
+
+def test_a_robot_fault_ends_the_job_and_its_simulator_process(cell, recording):
+    """The robot simulator's process drops the link (a fault injected in the child): exit 3, the process gone."""
+    run = cell.run("--camera", recording, duration_s=None, robot_faults=Faults(drop_connection_at_request=5))
+    assert run.code == 3, (run.outcome.out, run.outcome.err)
+    assert run.message.startswith("cell: faulted: robot link: ") and "closed the connection" in run.message
+    assert isinstance(run.simulator, WatchedProcess) and not run.simulator.alive
+    assert run.simulator.commands and len(run.simulator.commands) == 4  # the fifth request was dropped unanswered
+    assert read_log(run.log).seal.outcome == "faulted"
