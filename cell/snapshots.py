@@ -25,14 +25,14 @@ def _fps(times_s) -> float:
 class LatestSnapshot:
     """The supervisor's `on_change`: keeps a recent snapshot for the dashboard, cheaply.
 
-    The supervisor reports a change on every frame, but the dashboard shows a few
+    The supervisor reports a change on every frame, but the dashboard shows two
     screens a second; building a snapshot (percentiles over the recent replies and
     shapes) on every frame cost the tracking loop about half a millisecond. A frame
     refreshes it at most every `min_interval_s`; a state change or a new event at
     once, so what the operator reads is never behind the job's own story.
     """
 
-    def __init__(self, min_interval_s: float = 0.1, clock=time.monotonic):
+    def __init__(self, min_interval_s: float = 0.25, clock=time.monotonic):
         self.min_interval_s = min_interval_s
         self._clock = clock
         self._snapshot: Snapshot | None = None
