@@ -5,6 +5,8 @@ Measures p50/p99 of the round trip over N requests for
      4-byte request with 36 prepared bytes (what loopback + Python sockets cost),
   2. RobotClient.grippers() against `cell robot-sim` in its own process,
   3. RobotClient.grippers() against a RobotSimulator thread in this process,
+  4. and 5. the same two with a thread beside the client that runs Python all the time
+     (as the cell's log writer and recording reader compete for the interpreter lock),
 and prints each as a ratio to the baseline (same run) and to the 90 Hz frame
 period (11.1 ms), the fastest the camera delivers frames.
 
@@ -19,7 +21,9 @@ import re
 import socket
 import subprocess
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +121,32 @@ def simulator_thread(job_path: Path, requests: int) -> np.ndarray:
         return client_round_trips(sim.address, requests)
 
 
+@contextmanager
+def busy_python():
+    """A thread running Python bytecode until the block ends: it holds the interpreter lock whenever it can."""
+    stop = threading.Event()
+
+    def spin() -> None:
+        n = 0
+        while not stop.is_set():
+            n += 1
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def with_busy_python(measure):
+    def measured(job_path: Path, requests: int) -> np.ndarray:
+        with busy_python():
+            return measure(job_path, requests)
+    return measured
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--requests", type=int, default=2000)
@@ -130,6 +160,8 @@ def main() -> None:
         "baseline: bare socket client + bare server": bare_baseline(args.requests),
         "RobotClient + cell robot-sim (own process)": simulator_process(args.job, args.requests),
         "RobotClient + RobotSimulator (thread here)": simulator_thread(args.job, args.requests),
+        "  + a busy Python thread: own process": with_busy_python(simulator_process)(args.job, args.requests),
+        "  + a busy Python thread: thread here": with_busy_python(simulator_thread)(args.job, args.requests),
     }
     base = runs["baseline: bare socket client + bare server"]
     base_p50, base_p99 = np.percentile(base, 50), np.percentile(base, 99)
