@@ -23,7 +23,8 @@ From each run's log: frames/s (frames over the span of their log times), the loo
 ms per frame, the in-loop tracker p50/p99 (each shape's total latency) and log bytes
 per frame. The tracker's own time: the same logged frames and replies replayed in this
 process by the tracker the log was made with (`cell replay`'s, which also proves the
-replay bit-exact). Writer CPU ms per frame: the run's frames written again through
+replay bit-exact), once a round, on that round's first log (so under the round's
+load), medians over the rounds. Writer CPU ms per frame: the run's frames written again through
 JobLogWriter in the variant's format, the writer thread's CPU time over the frames.
 
 Targets (848x480, full log): >= 90 frames/s; loop ms per frame <= 2.5x the tracker's
@@ -217,6 +218,7 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
     assert code == 0, tail
     print(f"\n{width}x{height}: {frames}-frame recording and calibration made in {time.perf_counter() - t0:.0f} s")
     runs: dict[str, list[Row]] = {v.name: [] for v in variants}
+    alone_runs: list[dict] = []
     for round_ in range(rounds):
         for variant in variants:
             log_dir = folder / f"logs_{width}x{height}_{variant.name}_{round_}"
@@ -236,20 +238,30 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
             if logs:
                 row.log = logs[-1]
                 measure(row.log, row, variant.log_format, folder)
-                if round_ > 0:  # a log is about 1 MB a frame: the first round's are kept for the tracker alone
-                    shutil.rmtree(log_dir)
+                # the tracker alone once a round, on the round's first log: under the same load as the round
+                if len(alone_runs) == round_:
+                    alone_runs.append(standalone(row.log))
+                shutil.rmtree(log_dir)  # a log is about 1 MB a frame
             runs[variant.name].append(row)
     rows = {name: median_row(each) for name, each in runs.items()}
-    base = next((r for r in rows.values() if r.log is not None), None)
-    alone = standalone(base.log) if base else {}
+    alone = median_alone(alone_runs)
     table(rows, alone, width, height)
     targets(rows, alone, width, height)
+
+
+def median_alone(runs: list[dict]) -> dict:
+    """The tracker alone: each number the median over the rounds; replay exactness of every round."""
+    if not runs:
+        return {}
+    out = {key: float(np.median([r[key] for r in runs])) for key in ("mean_ms", "p50_ms", "p99_ms")}
+    out["identical"] = ", ".join(r["identical"] for r in runs)
+    return out
 
 
 def median_row(rows: list[Row]) -> Row:
     """Each number the median over the rounds; the exit code the worst, the log the first run's."""
     out = Row(max(r.exit_code for r in rows), next((r.message for r in rows if r.exit_code), rows[0].message),
-              log=rows[0].log, extra=rows[-1].extra)
+              extra=rows[-1].extra)
     for name in ("frames", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms", "rtt_p50_ms",
                  "rtt_p99_ms"):
         setattr(out, name, type(getattr(rows[0], name))(np.median([getattr(r, name) for r in rows])))
@@ -275,7 +287,7 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
     line("writer CPU ms per frame", [f"{rows[n].writer_cpu_ms:.2f}" for n in names])
     line("log kB per frame", [f"{rows[n].bytes_per_frame / 1e3:.0f}" for n in names])
     if alone:
-        print(f"  tracker alone on the same frames: mean {alone['mean_ms']:.2f} ms, p50 {alone['p50_ms']:.2f}, "
+        print(f"  tracker alone on the same frames (each round's first log, medians): mean {alone['mean_ms']:.2f} ms, p50 {alone['p50_ms']:.2f}, "
               f"p99 {alone['p99_ms']:.2f} ms; replay identical {alone['identical']}")
     for name in names:
         if rows[name].exit_code != 0:
