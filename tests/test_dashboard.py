@@ -284,3 +284,17 @@ def test_the_published_snapshot_follows_frames_at_its_rate_and_states_and_events
     assert publish.get().camera.frames == 7
     publish(supervisor, force=True)
     assert publish.get().camera.frames == 8
+
+
+def test_the_first_screen_is_shown_before_start_returns():
+    """On a terminal the render process is up and has drawn once before the job begins; off one, the first line."""
+    for console in (Console(file=io.StringIO(), width=120, height=60, force_terminal=True, color_system="standard"),
+                    Console(file=io.StringIO(), width=300)):
+        publisher = Publisher()
+        runner = DashboardRunner(console, publisher, refresh_hz=0.01, plain_interval_s=100.0)
+        runner.start()
+        try:
+            assert publisher.calls == 1
+            assert "quadratic_dlo8" in console.file.getvalue()
+        finally:
+            runner.stop()

@@ -4,7 +4,9 @@ Playback is not real time: librealsense reads the next frame only when the
 consumer has taken the previous one, so a slow tracker sees every recorded
 frame, and a replay runs as fast as the tracker does. Reading and decoding a
 frame takes several milliseconds, so a thread of the camera's own reads ahead
-(a few frames, bounded): the caller's `next_frame` only takes the next one.
+(a few frames, bounded): the caller's `next_frame` only takes the next one, and
+waits for it as long as the reading thread may (a busy machine delays a frame,
+it does not lose it).
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ _END_POLL_S = 0.02
 _READ_AHEAD = 3
 #: The reading thread's wait for one frame; a recording that delivers nothing for this long is lost.
 _READ_TIMEOUT_S = 10.0
+#: The caller's longest wait for the next frame: the reading thread reports a recording that delivers nothing
+#: (CameraLost after _READ_TIMEOUT_S) within it.
+_HAND_OVER_TIMEOUT_S = _READ_TIMEOUT_S + 1.0
 #: How long a playback that has not begun playing yet may report "stopped" before that means an empty recording.
 _START_S = 2.0
 
@@ -110,12 +115,17 @@ class RecordingCamera(PipelineCamera):
                 return
 
     def next_frame(self, timeout_s: float = 1.0) -> Frame:
+        """The next recorded frame. A recording keeps no frame rate: a frame late because the machine is
+        busy (reading and decoding take CPU) is waited for, not taken for a lost camera; only the reading
+        thread's own timeout ends a recording that delivers nothing. `timeout_s`, a live camera's, is the
+        least wait."""
         if self._ahead is None:
             raise CameraError(f"{self.description} is not started")
+        wait_s = max(timeout_s, _HAND_OVER_TIMEOUT_S)
         try:
-            item = self._ahead.get(timeout=timeout_s)
+            item = self._ahead.get(timeout=wait_s)
         except queue.Empty:
-            raise CameraLost(self.description, timeout_s) from None
+            raise CameraLost(self.description, wait_s) from None
         if isinstance(item, CameraError):
             self._ahead.put(item)  # the end stays the end for every later call
             raise item

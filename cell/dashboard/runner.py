@@ -5,7 +5,7 @@ returns the latest one, never waits); a thread of the runner's own takes the
 latest and redraws it: on a terminal at `refresh_hz`, rendered by a process of
 its own (cell.dashboard.process: rendering would hold the cell's interpreter
 lock for ~17 ms a frame), elsewhere (CI, a pipe, a file) as one `plain_line`
-every `plain_interval_s`.
+every `plain_interval_s`. `start()` returns once the first screen is shown.
 """
 
 from __future__ import annotations
@@ -50,6 +50,9 @@ class DashboardRunner:
             if self._console.is_terminal:
                 self._renderer = RenderProcess()
                 self._erase = ""
+            # the first screen before the job begins: the render process's start (importing rich,
+            # about half a second of CPU) then never competes with the tracking loop
+            self._show()
             self._thread = threading.Thread(target=self._loop, name="dashboard", daemon=True)
             self._thread.start()
 
@@ -73,10 +76,8 @@ class DashboardRunner:
         self.stop()
 
     def _loop(self) -> None:
-        while True:
+        while not self._stop.wait(self._period_s):
             self._show()
-            if self._stop.wait(self._period_s):
-                return
 
     def _show(self) -> None:
         # The dashboard must never take the run down: a snapshot that cannot be

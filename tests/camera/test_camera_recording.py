@@ -89,3 +89,16 @@ def test_a_truncated_recording_is_named(small_geometry, scene, tmp_path):
 def test_only_recording_suffixes_are_accepted(tmp_path):
     with pytest.raises(RecordingError, match=r"run.mp4: a recording ends in .bag or .db3"):
         RecordingCamera(tmp_path / "run.mp4")
+
+
+def test_a_frame_late_on_a_busy_machine_is_waited_for_not_taken_for_a_lost_camera(small_geometry, scene, tmp_path):
+    """A live camera's frame timeout does not apply to a recording: reading a frame takes longer than 0.1 ms,
+    and every frame still comes, then the end."""
+    path = tmp_path / "run.db3"
+    live = record(small_geometry, scene, path, 6)
+    played = []
+    with RecordingCamera(path) as camera:
+        with pytest.raises(RecordingEnded, match="end of recording after"):
+            while True:
+                played.append(camera.next_frame(timeout_s=1e-4))
+    assert_same_frames(played, live)
