@@ -10,7 +10,7 @@ Measures p50/p99 of the round trip over N requests for
 and prints each as a ratio to the baseline (same run) and to the 90 Hz frame
 period (11.1 ms), the fastest the camera delivers frames.
 
-    python bench/rapid_link.py [--requests 2000] [--job jobs/quadratic_dlo8.yaml]
+    python bench/rapid_link.py [--requests 2000] [--job jobs/quadratic_dlo8.yaml] [--switch-interval S]
 """
 
 from __future__ import annotations
@@ -151,11 +151,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--requests", type=int, default=2000)
     parser.add_argument("--job", type=Path, default=ROOT / "jobs" / "quadratic_dlo8.yaml")
+    parser.add_argument("--switch-interval", type=float, default=None, metavar="S",
+                        help="the interpreter's thread switch interval for the run (s; Python's default 0.005)")
     args = parser.parse_args()
+    if args.switch_interval is not None:
+        sys.setswitchinterval(args.switch_interval)
     if args.requests < 1000:
         parser.error("use at least 1000 requests for a p99")
     print(f"GRIPPERS round trip on loopback, {args.requests} requests each (after {WARMUP} warm-up), "
-          f"job {args.job.name}")
+          f"job {args.job.name}, switch interval {sys.getswitchinterval() * 1000:g} ms")
     runs = {
         "baseline: bare socket client + bare server": bare_baseline(args.requests),
         "RobotClient + cell robot-sim (own process)": simulator_process(args.job, args.requests),
