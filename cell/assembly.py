@@ -111,19 +111,19 @@ def assemble(job, job_path: str | Path, job_text: str, options: RunOptions) -> C
     params = job.tracker
     reference = _reference(options.reference_log, params) if options.reference_log else None
     with ExitStack() as started:  # undone if anything below fails; kept for the job's end otherwise
+        scene = None
+        if options.camera != "sim":  # first: a camera that cannot be used is reported before a simulator starts
+            camera = open_camera(options.camera, job_camera=job.camera)
+            if hasattr(camera, "probe"):
+                camera.probe()  # a file that is no playable recording is bad input: before anything connects
         simulator, client, address, feed = _robot(job, options)
         if simulator is not None:
             started.callback(simulator.stop)
         on_reply = feed.update if isinstance(feed, ReportedPoses) else None
-        scene = None
         if options.camera == "sim":
             scene = SimulatedScene(job, feed.clamp_poses_base)
             camera = open_camera("sim", job_camera=job.camera, render=scene.render, profile=scene.geometry,
                                  realtime=options.realtime, faults=options.camera_faults)
-        else:
-            camera = open_camera(options.camera, job_camera=job.camera)
-            if hasattr(camera, "probe"):
-                camera.probe()  # a file that is no playable recording is bad input: before anything connects
         # last: an option that names something unusable must not leave an empty log behind
         log = JobLogWriter(new_log_path(options.log_dir, job.name), job_path, job_text,
                            log_format=options.log_format)

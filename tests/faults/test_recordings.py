@@ -41,8 +41,7 @@ def test_a_file_that_is_no_recording_exits_2_before_anything_connects(cell, tmp_
     assert len(lines) == 1 and lines[0].startswith(f"cell: {path}: not a playable RealSense recording")
     assert "Traceback" not in run.outcome.err and run.log is None
     assert not (tmp_path / "logs").exists() or not any((tmp_path / "logs").iterdir())
-    assert run.simulator is None or not run.simulator.commands  # nothing connected to the robot
-    assert run.simulator is None or not run.simulator.alive
+    assert run.simulator is None  # checked before a robot simulator was started: nothing connected
 
 
 def test_a_robot_fault_ends_the_job_and_its_simulator_process(cell, recording):
