@@ -2,7 +2,8 @@
 
 - `cell robot-sim JOB.yaml [--host H] [--port P]`: a simulated robot controller for
   a supervisor running elsewhere; prints its address and every state change, runs
-  until SHUTDOWN or Ctrl-C.
+  until SHUTDOWN, Ctrl-C or SIGTERM (its own handlers: started as a shell's
+  background job it would otherwise inherit SIGINT ignored and never stop on it).
 - `cell rapid export JOB.yaml [JOB.yaml ...] DIR`: write the jobs' RAPID data modules.
 
 Also runnable as `python -m cell.rapid.cli robot-sim ...` / `... export ...`.
@@ -18,9 +19,10 @@ from cell.exit_codes import ExitCode
 from cell.job import JobError, load_job
 from cell.rapid.export import ExportError, export_job
 from cell.rapid.simulator import RobotSimulator
+from cell.signals import StopSignals
 from cell.text import printable
 
-#: how often the foreground wakes up to notice Ctrl-C while the server runs (s)
+#: how often the foreground wakes up to notice a stop signal while the server runs (s)
 _POLL_S = 0.2
 
 
@@ -51,23 +53,25 @@ def robot_sim_main(argv: list[str] | None = None) -> int:
         print(f"[{when - t0:9.3f} s] {text}", flush=True)
 
     port = job.robot.port if args.port is None else args.port
-    sim = RobotSimulator(job, host=args.host, port=port, on_event=show)
-    try:
-        sim.start()
-    except OSError as exc:
-        print(f"cell robot-sim: cannot listen on {args.host}:{port}: {exc.strerror or exc}", file=sys.stderr)
-        return ExitCode.FAULT
-    host, bound = sim.address
-    try:
-        print(f"robot simulator for job {job.name} at {host}:{bound} (path {sim.trajectory.duration_s:.2f} s, "
-              f"watchdog {job.robot.watchdog_s:.1f} s)", flush=True)
-        while not sim.wait_shutdown(_POLL_S):  # a simulator for one job: it ends with the job
-            pass
-    except KeyboardInterrupt:
-        print("cell robot-sim: interrupted", file=sys.stderr)
-        return ExitCode.INTERRUPTED
-    finally:
-        sim.stop()
+    with StopSignals() as stop:  # before the address is printed: whoever read it may signal at once
+        sim = RobotSimulator(job, host=args.host, port=port, on_event=show)
+        try:
+            sim.start()
+        except OSError as exc:
+            print(f"cell robot-sim: cannot listen on {args.host}:{port}: {exc.strerror or exc}", file=sys.stderr)
+            return ExitCode.FAULT
+        host, bound = sim.address
+        try:
+            print(f"robot simulator for job {job.name} at {host}:{bound} (path {sim.trajectory.duration_s:.2f} s, "
+                  f"watchdog {job.robot.watchdog_s:.1f} s)", flush=True)
+            # a simulator for one job: it ends with the job, or with a stop signal
+            while not sim.wait_shutdown(_POLL_S) and stop.reason is None:
+                pass
+        finally:
+            sim.stop()
+        if stop.reason is not None:
+            print(f"cell robot-sim: interrupted ({stop.reason})", file=sys.stderr)
+            return ExitCode.INTERRUPTED
     return ExitCode.OK
 
 

@@ -6,16 +6,19 @@ import signal
 import subprocess
 import sys
 
+import pytest
+
 from cell.rapid.cli import rapid_export_main, robot_sim_main
 from cell.rapid.client import RobotClient
 from cell.rapid.protocol import Phase
 from rapid_helpers import MAIN_JOB, ROOT
 
 
-def _robot_sim(*args):
+def _robot_sim(*args, preexec_fn=None):
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
     process = subprocess.Popen([sys.executable, "-m", "cell.rapid.cli", "robot-sim", str(MAIN_JOB), *args],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT,
+                               preexec_fn=preexec_fn)
     banner = process.stdout.readline()
     lines = [banner]
     while not re.search(r"at (127\.0\.0\.1):(\d+)", banner):
@@ -42,15 +45,23 @@ def test_robot_sim_serves_a_job_and_ends_on_shutdown():
         assert expected in output, output
 
 
-def test_robot_sim_stops_on_ctrl_c():
-    process, _ = _robot_sim("--port", "0")
+def _ignore_sigint():
+    """What a non-interactive shell does to a job it starts in the background (`cell robot-sim ... &`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("sig, started", [(signal.SIGINT, None), (signal.SIGTERM, None),
+                                          (signal.SIGINT, _ignore_sigint)],
+                         ids=["ctrl-c", "sigterm", "ctrl-c-as-a-background-job"])
+def test_robot_sim_stops_on_a_stop_signal(sig, started):
+    process, _ = _robot_sim("--port", "0", preexec_fn=started)
     try:
-        process.send_signal(signal.SIGINT)
+        process.send_signal(sig)
         output, _ = process.communicate(timeout=10)
     finally:
         process.kill()
     assert process.returncode == 130
-    assert "interrupted" in output
+    assert f"interrupted ({sig.name})" in output
 
 
 def test_robot_sim_names_bad_input(tmp_path, capsys):
