@@ -310,12 +310,13 @@ class JobLogWriter:
             self._depth_to_color = key
         depth_frame = foxglove.COLOR_FRAME if frame.depth_aligned else foxglove.DEPTH_FRAME
         index, png = int(frame.index), None
+        raw_images = [(ch.DEPTH, depth_frame, depth)]
         if self.color_codec == "png":
             png = Future()
             self._later(ch.COLOR, now, lambda: _png_message(now, color, png), compressed=True)
-        for topic, frame_id, image in ((ch.COLOR, foxglove.COLOR_FRAME, color), (ch.DEPTH, depth_frame, depth)):
-            if topic == ch.COLOR and png is not None:
-                continue
+        else:
+            raw_images.insert(0, (ch.COLOR, foxglove.COLOR_FRAME, color))
+        for topic, frame_id, image in raw_images:
             if self.log_format == 1:
                 self._later(topic, now, lambda f=frame_id, i=image: (
                     foxglove_json.raw_image(now, f, i, index),
@@ -476,12 +477,10 @@ class JobLogWriter:
         else:
             data_b64 = None if record.data is None else base64.b64encode(record.data)
             payload = assemble(self._seq, self._chain, record.content, data_b64)
-        if self.log_format == 1:
-            self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
-                                   publish_time=record.log_time_ns, sequence=self._seq)
-        else:
-            self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
-                                   publish_time=record.log_time_ns, sequence=self._seq, compress=not record.compressed)
+        # format 1 is written by mcap's own Writer, which compresses every chunk; ours takes `compress`
+        options = {} if self.log_format == 1 else {"compress": not record.compressed}
+        self._mcap.add_message(record.channel_id, log_time=record.log_time_ns, data=payload,
+                               publish_time=record.log_time_ns, sequence=self._seq, **options)
         self._last_log_time_ns = record.log_time_ns
         if self.log_format == 1:
             self._chain = link(self._chain, record.topic, self._seq, record.log_time_ns, record.log_time_ns, payload)
