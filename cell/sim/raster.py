@@ -136,7 +136,8 @@ class _Axes:
         ok = (disc >= 0) & (ww > 1e-18) & (aa > 0)
         lam = np.full(len(seg), np.inf, dtype=np.float32)
         lam[ok] = (b[ok] - np.sqrt(disc[ok])) / ww[ok]
-        mu = lam * rd - self.ad[seg]
+        # a missed ray's lam is inf, and inf * 0 (a ray along the axis) would warn: missed rays get mu of lam 0
+        mu = np.where(ok, lam, 0) * rd - self.ad[seg]
         ok &= (mu >= -self.radius) & (mu <= self.length[seg] + self.radius) & (lam > NEAR_M)
         lam[~ok] = np.inf
         return lam, mu
