@@ -31,6 +31,7 @@ from cell.tracker.cloud import cloud_pixels, deproject_pixels, remove_outliers, 
 from cell.tracker.curve import arc_length_m, fit_chain, longest_unseen_m, misfit_m2, resample
 from cell.tracker.depth import band_image
 from cell.tracker.fit import fit_curve, fitting_frame, usable_degree
+from cell.tracker.heap import keep_freed_memory
 from cell.tracker.occlusion import MaskCrop, ReferenceMasks, and_masks
 from cell.tracker.params import TrackerError, TrackerParams
 from cell.tracker.prior import MAX_TRAVEL_M, Prior, adaptive_band_m, in_tube
@@ -87,6 +88,7 @@ class Tracker:
         self._clock = clock
         self._prior: Prior | None = None
         self._seen_length_m: float | None = None  # the curve's length when last seen whole
+        keep_freed_memory()  # a frame's temporaries would fault their pages in on every frame
 
     def reset(self) -> None:
         """Forget the last tracked shape: the next frame is tracked as a first one."""

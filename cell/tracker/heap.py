@@ -1,0 +1,39 @@
+"""Keep the memory a frame's temporaries freed mapped, for the next frame (glibc).
+
+glibc's malloc gives a block above its mmap threshold (128 KiB at first, raised as larger
+blocks are freed) a mapping of its own and returns the free top of the heap to the kernel
+beyond its trim threshold. A frame's arrays (depth and mask crops, the z-buffer, index
+arrays: 0.1 to 1 MB each) then fault their pages in afresh on every frame: 200 to 500
+minor page faults a frame at 848x480, about 1 ms of the tracker's 5 on one core. Fixed
+thresholds keep such blocks in the heap and the heap's top mapped; the process holds on to
+its peak heap (a few MB per frame size) instead.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+#: mallopt's parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: blocks below this come from the heap: glibc's largest mmap threshold on 64-bit systems
+MMAP_THRESHOLD_B = 32 << 20
+#: free memory at the top of the heap is kept mapped up to this
+TRIM_THRESHOLD_B = 256 << 20
+
+_state: dict[str, bool] = {}
+
+
+def keep_freed_memory() -> bool:
+    """Set glibc's thresholds, once per process; False where the C library has no mallopt
+    (not glibc) or refuses them."""
+    if "set" not in _state:
+        _state["set"] = _mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_B) and _mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_B)
+    return _state["set"]
+
+
+def _mallopt(param: int, value: int) -> bool:
+    try:
+        mallopt = ctypes.CDLL(None).mallopt  # the C library the interpreter runs on
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(ctypes.c_int(param), ctypes.c_int(value)))
