@@ -30,9 +30,9 @@ import cv2
 import numpy as np
 
 from cell.tracker import camera_model as cm
-from cell.tracker.holes import filled_pixels
+from cell.tracker.holes import filled_region
 from cell.tracker.params import TrackerError
-from cell.tracker.roi import EMPTY_ROI, Roi, bbox
+from cell.tracker.roi import EMPTY_ROI, Roi, bbox, nonzero_xy
 from cell.values import Frame
 
 #: colour pixels one depth pixel's rectangle can span, and then some (the footprint term
@@ -85,41 +85,38 @@ def band_image(frame: Frame, band_raw: tuple[int, int]) -> BandImage:
     dh, dw = depth.shape
     # Nearer pixels matter within the parallax they can have relative to the band. The
     # nearest depth anywhere bounds a first box; the nearest depth in it bounds the final one.
-    z_min_raw = cv2.minMaxLoc(depth, mask=cv2.inRange(depth, 1, far_raw))[0]
-    first = box.grow(_parallax_px(frame, z_min_raw, far_raw), dw, dh)
-    sub = depth[first.y0:first.y1, first.x0:]
-    z_min_raw = cv2.minMaxLoc(sub, mask=cv2.inRange(sub, 1, far_raw))[0]
+    first = box.grow(_parallax_px(frame, _nearest_raw(depth), far_raw), dw, dh)
+    z_min_raw = _nearest_raw(depth[first.y0:first.y1, first.x0:])
     reach = _parallax_px(frame, z_min_raw, far_raw)
-    xs, ys, values, right = filled_pixels(depth, band_raw, box, reach)
+    filled, region = filled_region(depth, band_raw, box, reach)
+    # the pixels to map: the band's, and the nearer ones within reach of them
+    selected = cv2.inRange(filled, near_raw, far_raw)
+    nearer = cv2.inRange(filled, 1, near_raw - 1)
+    if cv2.countNonZero(nearer):
+        mx, my = reach
+        grown = cv2.dilate(selected, np.ones((2 * my + 1, 2 * mx + 1), np.uint8))
+        selected = cv2.bitwise_or(selected, cv2.bitwise_and(nearer, grown))
+    xs, ys = nonzero_xy(selected)
+    values = filled[ys, xs]
     in_band = values >= near_raw
-    region = Roi(max(box.x0 - reach[0], 0), max(box.y0 - reach[1], 0), right, min(box.y1 + reach[1], dh))
-    nearer = ~in_band
-    if nearer.any():
-        nearer &= _close_to(xs, ys, in_band, nearer, region, reach)
+    xs += region.x0
+    ys += region.y0
     scale = np.float32(frame.depth_scale_m)
-    two_corners = cm.align_uses_bottom_right(frame.depth_intrinsics, color)
-
-    def rectangles(sel):
-        x, y, z = xs[sel], ys[sel], values[sel]
-        z_m = z.astype(np.float32) * scale
-        u0, v0 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, x, y, z_m, -0.5)
-        if two_corners:
-            u1, v1 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, x, y, z_m, 0.5)
-        else:
-            u1, v1 = u0, v0
-        return u0, v0, u1, v1, z
-
-    band_rects = rectangles(in_band)
-    roi = _rects_roi(band_rects, width, height)
+    z_m = values.astype(np.float32) * scale
+    u0, v0 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, xs, ys, z_m, -0.5)
+    if cm.align_uses_bottom_right(frame.depth_intrinsics, color):
+        u1, v1 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, xs, ys, z_m, 0.5)
+    else:
+        u1, v1 = u0, v0
+    roi = _rects_roi(u0[in_band], v0[in_band], u1[in_band], v1[in_band], width, height)
     if roi.empty:
         return empty
     zbuf = np.full(roi.shape, np.iinfo(np.uint16).max, np.uint16)
-    _splat(zbuf, roi, band_rects)
-    if nearer.any():
-        _splat(zbuf, roi, rectangles(nearer))
-    zbuf[zbuf == np.iinfo(np.uint16).max] = 0
+    _splat(zbuf, roi, (u0, v0, u1, v1, values))
+    # colour pixels no depth pixel landed on: 0, as align leaves them
+    zbuf = cv2.threshold(zbuf, np.iinfo(np.uint16).max - 1, 0, cv2.THRESH_TOZERO_INV)[1]
     band = cv2.inRange(zbuf, near_raw, far_raw)
-    return BandImage(roi, zbuf, band, int(cv2.countNonZero(band)), int(in_band.sum() + nearer.sum()))
+    return BandImage(roi, zbuf, band, int(cv2.countNonZero(band)), len(xs))
 
 
 def _parallax_px(frame: Frame, z_min_raw: float, far_raw: int) -> tuple[int, int]:
@@ -149,15 +146,10 @@ def _parallax_px(frame: Frame, z_min_raw: float, far_raw: int) -> tuple[int, int
     return int(np.ceil(mx)), int(np.ceil(my))
 
 
-def _close_to(xs, ys, in_band, nearer, region: Roi, reach: tuple[int, int]) -> np.ndarray:
-    """Which of the nearer pixels lie within `reach` of a band pixel (depth grid)."""
-    mask = np.zeros(region.shape, np.uint8)
-    mask[ys[in_band] - region.y0, xs[in_band] - region.x0] = 255
-    mx, my = reach
-    grown = cv2.dilate(mask, np.ones((2 * my + 1, 2 * mx + 1), np.uint8))
-    out = np.zeros(len(xs), bool)
-    out[nearer] = grown[ys[nearer] - region.y0, xs[nearer] - region.x0] > 0
-    return out
+def _nearest_raw(depth_raw: np.ndarray) -> int:
+    """The smallest non-zero depth. Both images searched hold a band pixel, so it is also
+    the smallest depth in 1..far."""
+    return int(np.min(depth_raw - np.uint16(1))) + 1  # a hole (0) wraps round to the maximum
 
 
 def _checked_depth(frame: Frame) -> np.ndarray:
@@ -174,8 +166,7 @@ def _checked_depth(frame: Frame) -> np.ndarray:
     return np.ascontiguousarray(depth)
 
 
-def _rects_roi(rects, width, height) -> Roi:
-    u0, v0, u1, v1, _ = rects
+def _rects_roi(u0, v0, u1, v1, width, height) -> Roi:
     x0, y0 = max(int(u0.min()), 0), max(int(v0.min()), 0)
     x1, y1 = min(int(u1.max()) + 1, width), min(int(v1.max()) + 1, height)
     return Roi(x0, y0, x1, y1)
@@ -185,7 +176,8 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
     """Write each rectangle's depth into the z-buffer, keeping the nearest (align's rule).
 
     Rectangles are clipped to the buffer (align skips the colour pixels outside the image,
-    and outside the box nothing is needed); then grouped by size, a handful of classes.
+    and outside the box nothing is needed). The minimum does not depend on the order of
+    the writes.
     """
     u0, v0, u1, v1, z = rects
     h, w = zbuf.shape
@@ -202,26 +194,21 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
         if z.size == 0:
             return
     base = v0 * w + u0
-    key = rw.astype(np.int64) * (h + 1) + rh
-    flat = zbuf.ravel()
+    # grouped by size (a D435's are 1x1 to 3x3): a stable counting sort, then one slice each
+    stride = int(rh.max()) + 1
+    key = rw * stride + rh
+    key = key.astype(np.uint16 if int(key.max()) < 65536 else np.int64)  # 16 bits sort by radix
+    order = np.argsort(key, kind="stable")
+    base, z = base[order], z[order]
+    counts = np.bincount(key)
     targets, depths = [], []
-    for k in _classes(key):
-        sel = np.flatnonzero(key == k)
-        cw, ch = divmod(int(k), h + 1)
-        b, zz = base[sel], z[sel]
-        for dv in range(ch):
-            for du in range(cw):
-                targets.append(b + (dv * w + du))
-                depths.append(zz)
-    np.minimum.at(flat, np.concatenate(targets), np.concatenate(depths))
-
-
-def _classes(key: np.ndarray) -> list:
-    """The distinct values of a small-integer key (rectangle sizes), without sorting N."""
-    found = []
-    rest = key
-    while rest.size:
-        k = int(rest[0])
-        found.append(k)
-        rest = rest[rest != k]
-    return found
+    start = 0
+    for k in np.flatnonzero(counts):
+        n = int(counts[k])
+        cw, ch = divmod(int(k), stride)
+        # every colour pixel of a rectangle of this size: its top-left one plus an offset
+        offsets = (np.arange(ch)[:, None] * w + np.arange(cw)[None, :]).reshape(-1)
+        targets.append((base[start:start + n, None] + offsets[None, :]).reshape(-1))
+        depths.append(np.repeat(z[start:start + n], offsets.size))
+        start += n
+    np.minimum.at(zbuf.reshape(-1), np.concatenate(targets), np.concatenate(depths))

@@ -20,15 +20,15 @@ def fill_holes_from_left(depth_raw: np.ndarray) -> np.ndarray:
     return np.take_along_axis(d, cols, axis=1)
 
 
-def filled_pixels(depth_raw: np.ndarray, band_raw: tuple[int, int], box: Roi, reach: tuple[int, int]):
-    """The depth pixels that can matter, with their hole-filled values v (0 < v <= far).
+def filled_region(depth_raw: np.ndarray, band_raw: tuple[int, int], box: Roi, reach: tuple[int, int]):
+    """The hole-filled depth where it can matter, as an image over the region it returns:
+    the filled value where it lies in 1..far, 0 elsewhere.
 
     `box` holds the band's raw pixels; the band's filled pixels are in its rows, from its
     left edge to the end of the hole runs they start. Nearer pixels are kept within
-    `reach` of that (see `_parallax_px`). Holes are filled only where the value they
-    inherit is a kept one, which is all this needs. Returns columns, rows and values
-    (depth grid, in no particular order: the z-buffer downstream keeps the minimum) and
-    the right edge of the region searched.
+    `reach` of that (see `cell.tracker.depth._parallax_px`). Holes are filled only where
+    the value they inherit is a kept one, which is all this needs. Returns the image
+    (uint16) and its region of the depth grid.
     """
     near_raw, far_raw = band_raw
     far = int(min(far_raw, 65535))
@@ -68,14 +68,14 @@ def filled_pixels(depth_raw: np.ndarray, band_raw: tuple[int, int], box: Roi, re
     band_runs = start_values >= near_raw
     right = max(box.x1 - c0, int(ends[band_runs].max()) if band_runs.any() else 0)
     right = min(right + reach[0], w)
-    xs, ys = nonzero_xy(keep[:, :right])
-    values = sub[ys, xs]
+    # the kept pixels as they are (0 where farther), then the runs they start
+    filled = cv2.bitwise_and(sub[:, :right], sub[:, :right], mask=keep[:, :right])
     starts_in = sc < right
     sc, sr, start_values = sc[starts_in], sr[starts_in], start_values[starts_in]
     lengths = np.minimum(ends[starts_in], right) - sc
     total = int(lengths.sum())
-    offsets = np.arange(total) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-    run_x = np.repeat(sc, lengths) + offsets
-    run_y = np.repeat(sr, lengths)
-    return (np.concatenate([xs, run_x]) + c0, np.concatenate([ys, run_y]) + r0,
-            np.concatenate([values, np.repeat(start_values, lengths)]), right + c0)
+    if total:
+        offsets = np.arange(total) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        flat = filled.reshape(-1)
+        flat[np.repeat(sr * right + sc, lengths) + offsets] = np.repeat(start_values, lengths)
+    return filled, Roi(c0, r0, c0 + right, r1)

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from cell.tracker import camera_model as cm
 from cell.tracker.depth import band_image
-from cell.tracker.holes import fill_holes_from_left, filled_pixels
+from cell.tracker.holes import fill_holes_from_left, filled_region
 from cell.tracker.roi import bbox
 from cell.tracker.literal import LibrealsenseCameraSide, rs_intrinsics
 from cell.values import Extrinsics, Frame, Intrinsics
@@ -60,23 +60,24 @@ def test_hole_filling_from_left_is_librealsenses():
 
 
 @pytest.mark.parametrize("reach", [(0, 0), (9, 2), (40, 11)])
-def test_filled_pixels_are_the_filled_frame_where_they_can_matter(reach):
+def test_filled_region_is_the_filled_frame_where_it_can_matter(reach):
     rng = np.random.default_rng(sum(reach))
     depth = rng.integers(0, 700, (90, 130)).astype(np.uint16)
     depth[rng.random(depth.shape) < 0.35] = 0
     near, far = 300, 450
     box = bbox(((depth >= near) & (depth <= far)).astype(np.uint8) * 255)
-    xs, ys, values, right = filled_pixels(depth, (near, far), box, reach)
+    filled, region = filled_region(depth, (near, far), box, reach)
+    assert (region.x0, region.y0, region.y1) == (max(box.x0 - reach[0], 0), max(box.y0 - reach[1], 0),
+                                                 min(box.y1 + reach[1], depth.shape[0]))
+    assert filled.shape == region.shape and filled.dtype == np.uint16
     full = fill_holes_from_left(depth)
-    region = np.zeros(depth.shape, bool)
-    region[max(box.y0 - reach[1], 0):box.y1 + reach[1], max(box.x0 - reach[0], 0):right] = True
-    expected = region & (full > 0) & (full <= far)
+    inside = np.zeros(depth.shape, bool)
+    inside[region.slices()] = True
     got = np.zeros(depth.shape, np.uint16)
-    got[ys, xs] = values
-    assert len(xs) == expected.sum()
-    assert np.array_equal(np.where(expected, full, 0), got)
+    got[region.slices()] = filled
+    assert np.array_equal(np.where(inside & (full <= far), full, 0), got)
     # the band's filled pixels all lie inside the region searched
-    assert not (((full >= near) & (full <= far)) & ~region).any()
+    assert not (((full >= near) & (full <= far)) & ~inside).any()
 
 
 ALIGN_CASES = {
