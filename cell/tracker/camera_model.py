@@ -183,8 +183,9 @@ def align_corners(depth: Intrinsics, color: Intrinsics, depth_to_color: Extrinsi
         half = f32(0.5)
         u = np.trunc(xc * f32(color.fx) + f32(color.ppx) + half)
         v = np.trunc(yc * f32(color.fy) + f32(color.ppy) + half)
-        # Pixels that land nowhere (behind the camera, NaN) get a coordinate outside every image.
-        bad = ~(np.isfinite(u) & np.isfinite(v)) | (np.abs(u) > 1e6) | (np.abs(v) > 1e6)
-    u = np.where(bad, -(10**6), u).astype(np.int32)
-    v = np.where(bad, -(10**6), v).astype(np.int32)
-    return u, v
+        # Pixels that land nowhere (behind the camera, NaN) get a coordinate outside every image
+        # (NaN and infinity fail the comparison).
+        bad = ~((np.abs(u) <= 1e6) & (np.abs(v) <= 1e6))
+    u[bad] = -(10**6)
+    v[bad] = -(10**6)
+    return u.astype(np.int32), v.astype(np.int32)

@@ -176,8 +176,13 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
     """Write each rectangle's depth into the z-buffer, keeping the nearest (align's rule).
 
     Rectangles are clipped to the buffer (align skips the colour pixels outside the image,
-    and outside the box nothing is needed). The minimum does not depend on the order of
-    the writes.
+    and outside the box nothing is needed). A rectangle of at least 2 x 2 pixels is the
+    union of the 2 x 2 squares at its (width - 1) x (height - 1) top-left positions, and the
+    nearest depth over a union is the nearest over its parts (the minimum does not depend
+    on the order of the writes, nor on overlaps): the squares' top-left pixels take the
+    depth, then an erosion with a 2 x 2 kernel spreads it over each square. A D435's
+    rectangles are 2 x 2 to 3 x 3: 1 to 4 writes each instead of 4 to 9. Thinner ones (cut
+    by the buffer's edge) are written pixel by pixel.
     """
     u0, v0, u1, v1, z = rects
     h, w = zbuf.shape
@@ -194,7 +199,25 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
         if z.size == 0:
             return
     base = v0 * w + u0
-    # grouped by size (a D435's are 1x1 to 3x3): a stable counting sort, then one slice each
+    flat = zbuf.reshape(-1)
+    square = (rw > 1) & (rh > 1)
+    if square.any():
+        np.minimum.at(flat, *_cells(base[square], z[square], rw[square] - 1, rh[square] - 1, w))
+        cv2.erode(zbuf, _SQUARE, dst=zbuf, anchor=(1, 1))
+    if not square.all():
+        thin = ~square
+        np.minimum.at(flat, *_cells(base[thin], z[thin], rw[thin], rh[thin], w))
+
+
+#: the erosion's kernel: a pixel takes the nearest depth of the squares whose top-left pixel
+#: is itself or its neighbours above and to the left
+_SQUARE = np.ones((2, 2), np.uint8)
+
+
+def _cells(base: np.ndarray, z: np.ndarray, rw: np.ndarray, rh: np.ndarray, w: int):
+    """The flat indices (in a buffer `w` wide) of every pixel of the rectangles whose top-left
+    pixel is `base`, `rw` x `rh` pixels, and the depth of each."""
+    # grouped by size (a handful): a stable counting sort, then one slice per size
     stride = int(rh.max()) + 1
     key = rw * stride + rh
     key = key.astype(np.uint16 if int(key.max()) < 65536 else np.int64)  # 16 bits sort by radix
@@ -206,9 +229,8 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
     for k in np.flatnonzero(counts):
         n = int(counts[k])
         cw, ch = divmod(int(k), stride)
-        # every colour pixel of a rectangle of this size: its top-left one plus an offset
         offsets = (np.arange(ch)[:, None] * w + np.arange(cw)[None, :]).reshape(-1)
         targets.append((base[start:start + n, None] + offsets[None, :]).reshape(-1))
         depths.append(np.repeat(z[start:start + n], offsets.size))
         start += n
-    np.minimum.at(zbuf.reshape(-1), np.concatenate(targets), np.concatenate(depths))
+    return np.concatenate(targets), np.concatenate(depths)
