@@ -20,7 +20,7 @@ import numpy as np
 
 from cell.tracker.depth import BandImage
 from cell.tracker.params import TrackerParams
-from cell.tracker.roi import Roi
+from cell.tracker.roi import Roi, nonzero_xy
 
 #: the colour the thesis paints pixels outside the depth band (BGR)
 ORANGE_BGR = (0, 124, 255)
@@ -58,13 +58,12 @@ def segment(color_bgr: np.ndarray, band: BandImage, params: TrackerParams) -> Se
         return _empty(band.roi)
     else:
         roi = band.roi.grow(2 * params.closing_kernel_px + 2, width, height)
-    inside = _place(band, roi)
-    hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
-    mask = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
     if orange:
-        mask = np.where(inside > 0, mask, np.uint8(255)).astype(np.uint8)
+        hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
+        mask = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
+        mask = np.where(_place(band, roi) > 0, mask, np.uint8(255)).astype(np.uint8)
     else:
-        mask = cv2.bitwise_and(mask, inside)
+        mask = _colour_mask_in_band(color_bgr, band, roi, params)
     kernel = np.ones((params.closing_kernel_px, params.closing_kernel_px), np.uint8)
     closed = cv2.erode(cv2.dilate(mask, kernel), kernel)
     contour_mask, kept, found = fill_long_contours(closed, params.contour_perimeter_ratio)
@@ -86,6 +85,22 @@ def fill_long_contours(mask: np.ndarray, ratio: float):
     kept = [c for c, p in zip(contours, perimeters) if p >= ratio * longest]
     cv2.drawContours(out, kept, -1, 255, thickness=cv2.FILLED)
     return out, len(kept), len(contours)
+
+
+def _colour_mask_in_band(color_bgr: np.ndarray, band: BandImage, roi: Roi, params: TrackerParams) -> np.ndarray:
+    """The colour mask of the band's pixels, 0 elsewhere (painted orange, which fails it),
+    over `roi`. Only the band's pixels are converted to HSV: cvtColor works pixel by pixel,
+    so they get the values a conversion of the whole image gives them."""
+    mask = np.zeros(roi.shape, np.uint8)
+    xs, ys = nonzero_xy(band.band)
+    if xs.size:
+        ys, xs = ys + band.roi.y0, xs + band.roi.x0
+        # one row of pixels: cvtColor's cost is per row as much as per pixel
+        pixels = np.take(color_bgr.reshape(-1, 3), ys * color_bgr.shape[1] + xs, axis=0)[None]
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        at = (ys - roi.y0) * mask.shape[1] + (xs - roi.x0)
+        mask.reshape(-1)[at] = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))[0]
+    return mask
 
 
 def _place(band: BandImage, roi: Roi) -> np.ndarray:
