@@ -111,3 +111,18 @@ def test_an_hsv_band_that_takes_the_orange_too(case):
     seg = segment(frame.color_bgr, band, params)
     assert seg.roi.shape == frame.color_bgr.shape[:2]
     assert np.array_equal(seg.contour_mask, lit.contour_mask) and seg.contour_px > frame.color_bgr.shape[0] * 100
+
+
+def test_hsv_of_pixels_in_one_row_is_that_of_the_whole_image():
+    """segment converts only the band's pixels, gathered into one row: OpenCV's BGR to HSV
+    must work pixel by pixel, whatever the image's shape (every 24-bit colour, at offsets)."""
+    import cv2
+
+    every = np.arange(1 << 24, dtype=np.uint32)
+    bgr = np.stack([(every >> 16) & 255, (every >> 8) & 255, every & 255], axis=-1).astype(np.uint8)
+    whole = cv2.cvtColor(bgr.reshape(4096, 4096, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+    for offset in (0, 1, 7):
+        row = cv2.cvtColor(np.ascontiguousarray(bgr[offset:])[None], cv2.COLOR_BGR2HSV)[0]
+        assert np.array_equal(row, whole[offset:])
+    picked = np.random.default_rng(5).integers(0, 1 << 24, 9000)
+    assert np.array_equal(cv2.cvtColor(bgr[picked][None], cv2.COLOR_BGR2HSV)[0], whole[picked])
