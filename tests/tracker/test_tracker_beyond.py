@@ -12,7 +12,7 @@ import tracker_scene as ts
 from cell.joblog.replay import compare_shapes
 from cell.tracker import Tracker, TrackerError, TrackerParams
 from cell.tracker.cloud import surface_to_axis
-from cell.tracker.prior import Prior, adaptive_band_m, in_tube
+from cell.tracker.prior import Prior, adaptive_band_m, in_tube, squared_distance_to_polyline
 
 OCCLUDER_M = (0.03, 0.02, 0.012)
 
@@ -93,6 +93,26 @@ def test_the_tube_is_the_distance_to_the_polyline():
     clear = np.abs(nearest - 0.015) > 1e-4  # away from the boundary, where the dense sampling decides
     assert np.array_equal(in_tube(points, curve, 0.015)[clear], (nearest <= 0.015)[clear])
     assert in_tube(np.zeros((0, 3)), curve, 0.015).shape == (0,)
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 30.0])
+def test_the_tube_answers_as_the_polyline_distance_does_to_the_last_bit(offset_m):
+    """in_tube's faster distances decide every point as squared_distance_to_polyline <= r^2
+    does, points on the tube's surface (to the last bit of that formula) and far from the
+    origin included."""
+    rng = np.random.default_rng(8)
+    radius = 0.015
+    for _ in range(200):
+        curve = np.cumsum(rng.normal(0, 0.01, (60, 3)), axis=0) + [offset_m, 0.0, 0.45]
+        points = curve[rng.integers(0, 60, 120)] + rng.normal(0, 0.015, (120, 3))
+        # a few points on the surface: a radius from a segment's middle, across it; their squared
+        # distance lands on either side of r^2 by an ulp or two
+        seg = rng.integers(0, 59, 5)
+        along = curve[seg + 1] - curve[seg]
+        across = np.cross(along, rng.normal(size=(5, 3)))
+        across /= np.linalg.norm(across, axis=1, keepdims=True)
+        points[:5] = (curve[seg] + curve[seg + 1]) / 2 + radius * across
+        assert np.array_equal(in_tube(points, curve, radius), squared_distance_to_polyline(points, curve) <= radius ** 2)
 
 
 def test_the_adaptive_band():
