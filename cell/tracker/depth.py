@@ -209,6 +209,8 @@ def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
         np.minimum.at(flat, *_cells(base[thin], z[thin], rw[thin], rh[thin], w))
 
 
+#: rectangles up to this many pixels are written one pixel position at a time
+_FEW_CELLS = 9
 #: the erosion's kernel: a pixel takes the nearest depth of the squares whose top-left pixel
 #: is itself or its neighbours above and to the left
 _SQUARE = np.ones((2, 2), np.uint8)
@@ -217,8 +219,19 @@ _SQUARE = np.ones((2, 2), np.uint8)
 def _cells(base: np.ndarray, z: np.ndarray, rw: np.ndarray, rh: np.ndarray, w: int):
     """The flat indices (in a buffer `w` wide) of every pixel of the rectangles whose top-left
     pixel is `base`, `rw` x `rh` pixels, and the depth of each."""
-    # grouped by size (a handful): a stable counting sort, then one slice per size
-    stride = int(rh.max()) + 1
+    cw, ch = int(rw.max()), int(rh.max())
+    if cw * ch <= _FEW_CELLS:
+        # one pass per pixel of the largest rectangle, over the rectangles that have it
+        targets, depths = [base], [z]
+        for cell in range(1, cw * ch):
+            dv, du = divmod(cell, cw)
+            has = (rw > du) & (rh > dv)
+            targets.append(base[has] + (dv * w + du))
+            depths.append(z[has])
+        return np.concatenate(targets), np.concatenate(depths)
+    # large ones (a depth pixel near the camera, sensors far from parallel): grouped by size,
+    # by a stable counting sort, then one slice per size
+    stride = ch + 1
     key = rw * stride + rh
     key = key.astype(np.uint16 if int(key.max()) < 65536 else np.int64)  # 16 bits sort by radix
     order = np.argsort(key, kind="stable")
