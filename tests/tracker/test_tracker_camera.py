@@ -143,6 +143,26 @@ def test_band_image_with_sensors_far_from_parallel():
     assert np.array_equal(ours, np.where((aligned >= 380) & (aligned <= 620), aligned, 0))
 
 
+def test_band_image_with_colour_five_times_denser_than_depth():
+    """Each depth pixel covers about 5 x 5 colour pixels (16 or more 2 x 2 squares: the
+    z-buffer's path for large rectangles), still exact."""
+    rng = np.random.default_rng(13)
+    depth_intr = _intr(64, 48, 50.0)
+    color_intr = _intr(320, 240, 250.0, ppx=160.4, ppy=119.6)
+    extr = Extrinsics(Rotation.from_rotvec([0.002, -0.003, 0.001]).as_matrix(), np.array([0.015, 0.0, 0.0]))
+    depth = rng.integers(150, 900, (48, 64)).astype(np.uint16)
+    depth[rng.random(depth.shape) < 0.15] = 0
+    frame = _frame(depth, depth_intr, color_intr, extr)
+    with LibrealsenseCameraSide(frame) as cam:
+        aligned = np.asanyarray(cam.process(*cam.inject(frame)).get_data()).copy()
+    band = band_image(frame, (380, 620))
+    ours = np.zeros(aligned.shape, np.uint16)
+    ours[band.roi.slices()] = np.where(band.band > 0, band.depth_raw, 0)
+    expected = np.where((aligned >= 380) & (aligned <= 620), aligned, 0)
+    assert band.band_px == np.count_nonzero(expected) > 10000
+    assert np.array_equal(ours, expected)
+
+
 @pytest.mark.parametrize("distance_m", [0.30, 0.16])
 def test_a_near_object_hides_the_band_as_in_librealsense(distance_m):
     """An object 0.30 or 0.16 m from the camera, in front of the DLO: the largest parallax a
