@@ -152,7 +152,7 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     outlier = (2.0 * np.pi) ** 1.5 * OUTLIER_WEIGHT / (1.0 - OUTLIER_WEIGHT) * k / float(np.prod(extent))
     d2m = squared_distances(x, y * w, xx)
     # the start's misfit, robust to the points it should ignore (a free end, a blob)
-    sigma2 = max(float(np.median(d2m.min(axis=1))) if len(x) else floor2, floor2)
+    sigma2 = max(median(d2m.min(axis=1)) if len(x) else floor2, floor2)
     taken = 0
     for taken in range(1, steps + 1):
         # exponents below -40 weigh nothing beside the outlier term; exp() of them would
@@ -184,6 +184,16 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         if moved < STEP_TOL_M and taken > 2:
             break
     return y, taken
+
+
+def median(values: np.ndarray) -> float:
+    """float(np.median(values)) of a 1-D array without NaN, by one partition: np.median's
+    checks and dispatch took four times as long on a frame's hundred values."""
+    half = values.size // 2
+    if values.size % 2:
+        return float(np.partition(values, half)[half])
+    part = np.partition(values, (half - 1, half))
+    return float((part[half - 1] + part[half]) / 2)  # np.median's mean of the middle two
 
 
 def squared_distances(x: np.ndarray, y: np.ndarray, xx: np.ndarray | None = None) -> np.ndarray:

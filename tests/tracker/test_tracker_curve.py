@@ -17,7 +17,7 @@ import pytest
 
 import tracker_scene as ts
 from cell.tracker import Tracker
-from cell.tracker.curve import order_by_tree, register, resample
+from cell.tracker.curve import median, order_by_tree, register, resample
 
 ERROR = (0.0008, 0.0008, 0.0025)  # the robot's grip-point error, m (1 sigma, base frame)
 SHAPES = {
@@ -243,3 +243,11 @@ def test_depths_weigh_less_than_image_coordinates(monkeypatch):
         chain, _ = register(seen, start, truth[0], truth[-1], curve_params(), arc[-1], 30)
         worst[weight] = ts.distance_to_polyline(chain, truth).max()
     assert tenth == 0.1 and worst[tenth] < 0.006 and worst[1.0] > worst[tenth] + 0.002, worst
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 86, 87, 1000])
+def test_the_median_is_numpys_to_the_last_bit(size):
+    rng = np.random.default_rng(size)
+    for _ in range(100):
+        values = rng.random(size) ** 3 * 1e-4
+        assert median(values) == float(np.median(values))
