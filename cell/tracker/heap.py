@@ -6,7 +6,7 @@ beyond its trim threshold. A frame's arrays (depth and mask crops, the z-buffer,
 arrays: 0.1 to 1 MB each) then fault their pages in afresh on every frame: 200 to 500
 minor page faults a frame at 848x480, about 1 ms of the tracker's 5 on one core. Fixed
 thresholds keep such blocks in the heap and the heap's top mapped; the process holds on to
-its peak heap (a few MB per frame size) instead.
+up to TRIM_THRESHOLD_B of free heap instead.
 """
 
 from __future__ import annotations
@@ -15,10 +15,12 @@ import ctypes
 
 #: mallopt's parameters (malloc.h)
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-#: blocks below this come from the heap: glibc's largest mmap threshold on 64-bit systems
-MMAP_THRESHOLD_B = 32 << 20
-#: free memory at the top of the heap is kept mapped up to this
-TRIM_THRESHOLD_B = 256 << 20
+#: blocks below this come from the heap: a frame's arrays, a 1280x720 colour image included;
+#: larger ones keep a mapping of their own, returned when freed
+MMAP_THRESHOLD_B = 4 << 20
+#: free memory at the top of the heap is kept mapped up to this: more than a frame's
+#: temporaries at 1280x720
+TRIM_THRESHOLD_B = 32 << 20
 
 _state: dict[str, bool] = {}
 
