@@ -3,7 +3,7 @@
 glibc's malloc gives a block above its mmap threshold (128 KiB at first, raised as larger
 blocks are freed) a mapping of its own and returns the free top of the heap to the kernel
 beyond its trim threshold. A frame's arrays (depth and mask crops, the z-buffer, index
-arrays: 0.1 to 1 MB each) then fault their pages in afresh on every frame: 200 to 500
+arrays: 0.1 to 1 MB each) then fault their pages in afresh on every frame: 150 to 360
 minor page faults a frame at 848x480, about 1 ms of the tracker's 5 on one core. Fixed
 thresholds keep such blocks in the heap and the heap's top mapped; the process holds on to
 up to TRIM_THRESHOLD_B of free heap instead.
