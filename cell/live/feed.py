@@ -242,6 +242,8 @@ class LiveFeed:
                 f"each viewer's backlog is {self.server.backlog} messages, past which its oldest are dropped")
         if self.server.fell_behind:
             text += f"; a viewer fell behind ({self.server.fell_behind[-1]})"
+        if self.server.left_open:
+            text += "; a viewer that stopped reading was left to close its connection"
         if c.errors:
             text += f"; {c.errors} messages could not be built ({c.first_error})"
         return text

@@ -22,6 +22,10 @@ from cell.live.address import is_loopback
 #: Messages the SDK buffers per viewer before it drops that viewer's oldest one. At a
 #: camera frame's few messages this is about a second of a 30 frames/s job.
 DEFAULT_BACKLOG = 128
+#: How long the job waits for the SDK to close its viewers' connections. The SDK's stop waits
+#: for every viewer to take what was being sent to it: a viewer that stopped reading (a frozen
+#: laptop with its socket open) would hold the job's end for as long as it stays connected.
+STOP_WAIT_S = 2.0
 
 
 class LiveStartError(OSError):
@@ -90,6 +94,7 @@ class LiveServer:
         self.port = self._server.port
         self.backlog = backlog
         self._channels: dict[str, Any] = {}
+        self.left_open = False  # the SDK was still closing a viewer's connection when stop() gave up
 
     @property
     def address(self) -> str:
@@ -116,8 +121,13 @@ class LiveServer:
             self._channels[topic] = found
         return found
 
-    def stop(self) -> None:
-        self._server.stop()
+    def stop(self, wait_s: float = STOP_WAIT_S) -> None:
+        """Stop serving: at most `wait_s` for the SDK to close the viewers' connections (it goes on
+        closing them in the background past that, in a daemon thread that cannot hold the process)."""
+        stopping = threading.Thread(target=self._server.stop, name="live-server-stop", daemon=True)
+        stopping.start()
+        stopping.join(wait_s)
+        self.left_open = stopping.is_alive()
         self._restore_logger()
 
     def _restore_logger(self) -> None:

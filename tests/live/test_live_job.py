@@ -105,7 +105,8 @@ def _summary(contents) -> str:
 
 def test_a_stalled_viewer_costs_the_job_nothing(tmp_path, calibration_file):
     job = Job(tmp_path, calibration_file, duration_s=2.0)
-    stalled = _connect(job.url(), max_queue=1)  # reads nothing more once subscribed
+    # reads nothing more once subscribed, and never gives up on the server: only the job can end it
+    stalled = _connect(job.url(), max_queue=1, keepalive=False)
     stalled.wait_for_topics(LOG_CHANNELS.keys() | LIVE_CHANNELS.keys())
     stalled.subscribe_all()
     log = job.finish()
@@ -125,6 +126,8 @@ def test_a_stalled_viewer_costs_the_job_nothing(tmp_path, calibration_file):
     # process: this test comes first in the module so that no other viewer used that up)
     assert len(got) < sent
     assert "fell behind" in summary
+    # the job ended without waiting for that viewer to take what the server was sending it
+    assert "a viewer that stopped reading was left to close its connection" in summary
 
 
 @pytest.fixture(scope="module")

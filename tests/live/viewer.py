@@ -35,13 +35,14 @@ class Received:
 class Viewer:
     url: str
     max_queue: int = 16  # frames the client buffers before it stops reading the socket (1: a stalled viewer)
+    keepalive: bool = True  # pings the server; False: a stalled viewer stays connected however long it stalls
     server_info: dict = field(default_factory=dict)
     channels: dict[int, dict] = field(default_factory=dict)  # channel id -> advertised channel
     statuses: list[dict] = field(default_factory=list)
 
     def __post_init__(self):
         self._connection = connect(self.url, subprotocols=SUBPROTOCOLS, max_size=None, open_timeout=10,
-                                   max_queue=self.max_queue)
+                                   max_queue=self.max_queue, **({} if self.keepalive else {"ping_interval": None}))
         self.ws = self._connection.__enter__()
         self.server_info = self._json()
         assert self.server_info["op"] == "serverInfo", self.server_info
