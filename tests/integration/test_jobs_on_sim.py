@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from cell.cli import main
-from cell.joblog import read_log
+from cell.joblog import LogContents, read_log
 from cell.job import load_job
 from cell.sim.metrics import point_to_polyline_m
 
@@ -46,8 +46,7 @@ def _without_occluders(job_path: Path, tmp: Path) -> Path:
     return path
 
 
-def _mean_error_mm(log: Path) -> tuple[float, int]:
-    contents = read_log(log)
+def _mean_error_mm(contents: LogContents) -> tuple[float, int]:
     errors = []
     for index, shape in contents.shapes.items():
         truth = contents.truths.get(index)
@@ -67,6 +66,6 @@ def test_job_runs_on_the_simulated_cell_within_5_mm_of_the_truth(job_path, tmp_p
     log = _run(job_path, tmp_path, *extra)
     contents = read_log(log)
     assert contents.seal is not None and contents.seal.outcome == "done"
-    mean_mm, frames = _mean_error_mm(log)
+    mean_mm, frames = _mean_error_mm(contents)
     assert frames >= 10, f"only {frames} frames tracked with ground truth"
     assert mean_mm < MEAN_ERROR_LIMIT_MM, f"{job_path.stem}: tracked shape {mean_mm:.2f} mm mean from the truth"
