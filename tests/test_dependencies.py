@@ -129,11 +129,15 @@ def test_every_dependency_has_tests_for_its_floor():
 def test_a_fresh_environment_of_the_declared_floors_passes_the_tests_of_each_floor(tmp_path):
     """About a minute to install (the registry, or pip's cache), half a minute of tests."""
     venv = tmp_path / "floors"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    # without pip of its own: this environment's pip installs into it (--python), saving ensurepip's install
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     python = str(venv / "bin" / "python")
     tools = [r for r in EXTRAS["test"] if canonicalize_name(r.name) in FLOOR_TEST_TOOLS]
     pins = [f"{r.name}=={floor(r)}" for r in RUNTIME + tools]
-    installed = subprocess.run([python, "-m", "pip", "install", "-q", "--disable-pip-version-check", *pins],
+    # --no-compile: byte-compiling every installed module is half the install's CPU; the tests
+    # compile what they import, as any fresh environment does
+    installed = subprocess.run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
+                                "--disable-pip-version-check", "--no-compile", *pins],
                                capture_output=True, text=True, timeout=1200)
     assert installed.returncode == 0, installed.stderr[-4000:]
     versions = subprocess.run([python, "-c", "import sys\nfrom importlib import metadata\n"
