@@ -46,8 +46,9 @@ def test_a_stop_signal_ends_interrupted_through_the_shutdown(name, after_s, tmp_
         outcome, log = signal_at(tmp_path, calibration_file, simulator, getattr(signal, name), after_s)
         assert outcome.code == 130, outcome
         assert "Traceback" not in outcome.err
+        audited = audit(log)
         assert outcome.err_lines == [f"cell: interrupted: stopped by {name}",
-                                     f"log sha256 chain: {audit(log).chain_sha256}"]
+                                     f"log sha256 chain: {audited.chain_sha256}"]
         assert outcome.out.splitlines()[-1] == f"log: {log}"
         commands = [r.command for r in simulator.replies]
         if simulator.clients_served:  # the link was up: SHUTDOWN, and the robot closed the client
@@ -59,7 +60,7 @@ def test_a_stop_signal_ends_interrupted_through_the_shutdown(name, after_s, tmp_
     assert (contents.seal.outcome, contents.seal.exit_code) == ("interrupted", 130)
     # every frame tracked has its reply: one GRIPPERS per frame after the one before START
     assert len(contents.frames) == max(0, commands.count(CMD_GRIPPERS) - 1)
-    assert audit(log).ok
+    assert audited.ok
 
 
 @pytest.mark.parametrize("after_s", KILL_MOMENTS)
