@@ -16,7 +16,8 @@ import numpy as np
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (k, 3) arrays (np.cross's axis handling costs more than the product)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    # the rod's calls pass equal shapes: np.broadcast_shapes costs as much as one of the products below
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
     out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
@@ -42,8 +43,8 @@ def _transport(vectors: np.ndarray, t_from: np.ndarray, t_to: np.ndarray) -> np.
 
 def reference_axis(tangents: np.ndarray) -> np.ndarray:
     """The base axis farthest from parallel to every tangent, for the reference frame."""
-    axes = np.eye(3)
-    return axes[int(np.argmin(np.max(np.abs(tangents @ axes.T), axis=0)))]
+    # |tangents . axis| for the three base axes is |tangents| column by column
+    return np.eye(3)[int(np.argmin(np.max(np.abs(tangents), axis=0)))]
 
 
 def twist_angle_rad(nodes: np.ndarray, right_normal: np.ndarray, left_normal: np.ndarray) -> float:
@@ -55,8 +56,8 @@ def twist_angle_rad(nodes: np.ndarray, right_normal: np.ndarray, left_normal: np
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
     carried = _transport(ref[:-1], t[:-1], t[1:])
     reference_twist = _signed_angle(carried, ref[1:], t[1:]).sum()
-    start = _signed_angle(ref[:1], right_normal[None], t[:1])[0]
-    end = _signed_angle(ref[-1:], left_normal[None], t[-1:])[0]
+    # both clamps in one call (a call's overhead is most of a row's cost): rows 0 (right) and -1 (left)
+    start, end = _signed_angle(ref[[0, -1]], np.stack([right_normal, left_normal]), t[[0, -1]])
     return float(np.angle(np.exp(1j * (end - start - reference_twist))))
 
 
