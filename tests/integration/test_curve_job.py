@@ -24,14 +24,9 @@ ROOT = Path(__file__).resolve().parents[2]
 JOB = ROOT / "jobs" / "quadratic_dlo8.yaml"
 
 
-def test_a_curve_job_runs_logs_and_reports(tmp_path, capsys):
+def test_a_curve_job_runs_logs_and_reports(tmp_path, job_run):
     assert "shape_model" not in JOB.read_text()  # the default's, the curve
-    logs = tmp_path / "logs"
-    code = main(["run", str(JOB), "--no-dashboard", "--duration", "2", "--log-dir", str(logs),
-                 "--calibration", str(tmp_path / "calibration.yaml")])
-    assert code == 0
-    lines = capsys.readouterr().out
-    (log,) = logs.glob("*.mcap")
+    log, lines = job_run(JOB)  # the main job's run, which test_jobs_on_sim checks against the truth too
     contents = read_log(log)
     assert contents.seal is not None and contents.seal.outcome == "done"
     fitted = [s for s in contents.shapes.values() if s.status != "lost"]

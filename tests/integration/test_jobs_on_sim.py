@@ -16,25 +16,14 @@ import numpy as np
 import pytest
 import yaml
 
-from cell.cli import main
 from cell.joblog import LogContents, read_log
 from cell.job import load_job
 from cell.sim.metrics import point_to_polyline_m
+from job_runs import run_job
 
 ROOT = Path(__file__).resolve().parents[2]
 JOBS = sorted((ROOT / "jobs").glob("*.yaml"))
-DURATION_S = "2.5"
 MEAN_ERROR_LIMIT_MM = 5.0
-
-
-def _run(job_path: Path, tmp: Path, *extra: str) -> Path:
-    log_dir = tmp / "logs"
-    before = set(log_dir.glob("*.mcap")) if log_dir.exists() else set()
-    code = main(["run", str(job_path), "--no-dashboard", "--duration", DURATION_S, "--log-dir", str(log_dir),
-                 "--calibration", str(tmp / "calibration.yaml"), *extra])
-    assert code == 0, f"cell run {job_path.name} exited {code}"
-    (log,) = set(log_dir.glob("*.mcap")) - before
-    return log
 
 
 def _without_occluders(job_path: Path, tmp: Path) -> Path:
@@ -58,12 +47,13 @@ def _mean_error_mm(contents: LogContents) -> tuple[float, int]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("job_path", JOBS, ids=lambda p: p.stem)
-def test_job_runs_on_the_simulated_cell_within_5_mm_of_the_truth(job_path, tmp_path):
+def test_job_runs_on_the_simulated_cell_within_5_mm_of_the_truth(job_path, tmp_path, job_run):
     job = load_job(job_path)
-    extra = []
     if any(o.kind == "same_colour_touching" for o in job.scene.occluders):
-        extra = ["--reference", str(_run(_without_occluders(job_path, tmp_path), tmp_path))]
-    log = _run(job_path, tmp_path, *extra)
+        reference = run_job(_without_occluders(job_path, tmp_path), tmp_path)
+        log = run_job(job_path, tmp_path, "--reference", str(reference))
+    else:
+        log, _ = job_run(job_path)  # the run other tests check too (tests/integration/conftest.py)
     contents = read_log(log)
     assert contents.seal is not None and contents.seal.outcome == "done"
     mean_mm, frames = _mean_error_mm(contents)
