@@ -53,6 +53,10 @@ FLOOR_TESTS = {
     # the supervisor's state machine, and every room at once: one whole job on the simulated cell
     "transitions": ["tests/faults/test_fault_matrix.py::test_fault[healthy run (for comparison)]"],
 }
+#: tests of the files above left out of the floors' run: they call nothing of a dependency that the
+#: rest of their file does not (the new shapes: the rod's banded solver along four more jobs' paths,
+#: as the other rod tests call it, for a third of the floors' test time)
+FLOOR_DESELECTED = ["tests/sim/test_sim_rod.py::test_the_new_shapes_are_what_their_jobs_say"]
 
 
 def third_party_imports() -> dict[str, list[str]]:
@@ -123,6 +127,8 @@ def floor_tests_for(distribution: str) -> list[str]:
 def test_every_dependency_has_tests_for_its_floor():
     assert {r.name: floor_tests_for(r.name) for r in RUNTIME if not floor_tests_for(r.name)} == {}
     assert all((ROOT / t.split("::")[0]).is_file() for r in RUNTIME for t in floor_tests_for(r.name))
+    files = {t.split("::")[0] for r in RUNTIME for t in floor_tests_for(r.name)}
+    assert [t for t in FLOOR_DESELECTED if t.split("::")[0] not in files] == []
 
 
 @pytest.mark.slow
@@ -146,7 +152,9 @@ def test_a_fresh_environment_of_the_declared_floors_passes_the_tests_of_each_flo
     assert [Version(v) for v in versions] == [Version(floor(r)) for r in RUNTIME]
     selected = sorted({t for r in RUNTIME for t in floor_tests_for(r.name)})
     env = dict(os.environ, PYTHONPATH=str(ROOT))  # the checkout's code, not an installed copy
+    deselected = [arg for t in FLOOR_DESELECTED for arg in ("--deselect", t)]
     ran = subprocess.run([python, "-m", "pytest", "-p", "no:cacheprovider", "-W", "ignore::DeprecationWarning",
-                          *selected], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
+                          *deselected, *selected], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
     assert ran.returncode == 0, ran.stdout[-6000:] + ran.stderr[-2000:]
     assert " passed" in ran.stdout and " skipped" not in ran.stdout, ran.stdout[-2000:]
+    assert f"{len(FLOOR_DESELECTED)} deselected" in ran.stdout, ran.stdout[-2000:]  # each named test exists
