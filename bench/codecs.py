@@ -16,6 +16,7 @@ import argparse
 import base64
 import os
 import statistics
+import struct
 import sys
 import time
 from pathlib import Path
@@ -28,6 +29,7 @@ import lz4.frame  # noqa: E402
 import numpy as np  # noqa: E402
 import rvl  # noqa: E402
 import zstandard  # noqa: E402
+from isal import isal_zlib  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from frames import real_colour, synthetic_frames  # noqa: E402
@@ -63,6 +65,29 @@ def _png(image):
 
 def _png_decode(data, like):
     return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+
+
+def _png_rle_up(image):  # libpng's fastest settings that still compress: one filter (up), run-length matches
+    ok, data = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY,
+                                            cv2.IMWRITE_PNG_STRATEGY_RLE, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP])
+    return data.tobytes()
+
+
+def _png_chunk(tag: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", isal_zlib.crc32(data, isal_zlib.crc32(tag)))
+
+
+def _png_sub_isal(image):
+    """A PNG made here from native steps that all release the GIL: OpenCV's swap, numpy's sub filter, ISA-L's
+    deflate level 1 and CRC-32."""
+    height, width, _ = image.shape
+    rgb = cv2.cvtColor(image, cv2.COLOR_BGR2RGB).reshape(height, width * 3)
+    rows = np.empty((height, width * 3 + 1), np.uint8)
+    rows[:, 0] = 1  # filter type 1, sub: each byte minus the byte of the pixel to its left
+    rows[:, 1:4] = rgb[:, :3]
+    np.subtract(rgb[:, 3:], rgb[:, :-3], out=rows[:, 4:])
+    return (b"\x89PNG\r\n\x1a\n" + _png_chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + _png_chunk(b"IDAT", isal_zlib.compress(rows, 1)) + _png_chunk(b"IEND", b""))
 
 
 def _fpng_zstd(image):  # what a zstd chunk around the PNG would add
@@ -109,6 +134,8 @@ COLOUR = {
     "png (fpng, fmt 2)": (png_bgr8, _png_decode),
     "png (fpng)+zstd-1": (_fpng_zstd, _fpng_zstd_decode),
     "png-1 (cv2)": (_png, _png_decode),
+    "png-1 rle up (cv2)": (_png_rle_up, _png_decode),
+    "png sub+isal-1": (_png_sub_isal, _png_decode),
     "jpeg-xl lossless e1": (_jxl_bgr, _jxl_bgr_decode),
     "webp lossless m0": (_webp, _webp_decode),
 }
