@@ -15,13 +15,19 @@ identical.
 
 from __future__ import annotations
 
-import argparse
-import multiprocessing as mp
 import os
-import sys
-from pathlib import Path
 
-import numpy as np
+# before numpy: each checkout's process imports this module again (spawn), and numpy's BLAS
+# starts its threads at import
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import multiprocessing as mp  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ("curve", "polynomial")
@@ -30,8 +36,6 @@ MODELS = ("curve", "polynomial")
 def worker(root: str, conn, size: tuple[int, int], frames: int, model: str, clock_name: str) -> None:
     """Track the bench's frames with `root`'s code, one pass per "go"; send the latencies and
     the Shapes' outputs back."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-        os.environ[var] = "1"
     sys.path[:0] = [root, os.path.join(root, "bench"), os.path.join(root, "tests", "tracker")]
     import time
 

@@ -12,6 +12,7 @@ up to TRIM_THRESHOLD_B of free heap instead.
 from __future__ import annotations
 
 import ctypes
+import functools
 
 #: mallopt's parameters (malloc.h)
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
@@ -22,15 +23,12 @@ MMAP_THRESHOLD_B = 4 << 20
 #: temporaries at 1280x720
 TRIM_THRESHOLD_B = 32 << 20
 
-_state: dict[str, bool] = {}
 
-
+@functools.cache
 def keep_freed_memory() -> bool:
     """Set glibc's thresholds, once per process; False where the C library has no mallopt
     (not glibc) or refuses them."""
-    if "set" not in _state:
-        _state["set"] = _mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_B) and _mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_B)
-    return _state["set"]
+    return _mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_B) and _mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_B)
 
 
 def _mallopt(param: int, value: int) -> bool:
