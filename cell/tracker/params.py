@@ -28,14 +28,16 @@ DEPTH_BANDS = ("fixed", "adaptive")
 GATES = ("none", "tube")
 #: The shape model: y(x), z(x) polynomials (the thesis, 4.4) or a curve by arc length (cell.tracker.curve).
 SHAPE_MODELS = ("polynomial", "curve")
+#: Blobs of the DLO's colour touching it: kept in the mask (the thesis) or left out (cell.tracker.blobs).
+BLOBS = ("keep", "remove")
 
 #: The defaults that differ between the thesis and the project (docs/results.md says why
 #: the project's are better); a field that is not named here has one default, the thesis's.
 PRESETS = {
     "thesis": dict(fit_frame="camera", outlier_std_ratio=0.1, centreline="surface", gate="none",
-                   shape_model="polynomial"),
+                   shape_model="polynomial", blobs="keep"),
     "project": dict(fit_frame="grippers", outlier_std_ratio=2.0, centreline="axis", gate="tube",
-                    shape_model="curve"),
+                    shape_model="curve", blobs="remove"),
 }
 
 
@@ -100,6 +102,9 @@ class TrackerParams:
                             doc="none (thesis), or keep only the voxel centres near the last shape moved with the "
                                 "grippers (tube; without one, near a first fit); default: the preset's")
     gate_radius_m: float = spec(0.015, gt=0, le=1, doc="tube gate: radius around the expected shape")
+    blobs: str | None = spec(None, choices=BLOBS,
+                             doc="keep (thesis) or remove the parts of the contour mask wider than any stretch of "
+                                 "the DLO (an object of its colour touching it); default: the preset's")
     reference_log: str | None = spec(None, doc="log of an occlusion-free run of this job (thesis 4.6.1); read "
                                                "where the tracker is built, not per frame")
     preset: str = spec("project", choices=tuple(PRESETS), doc="where the defaults named in PRESETS come from")

@@ -4,7 +4,7 @@ The stages, in order (each a pure function of its own module):
 
     camera     depth.band_image        hole filling from the left, depth band, depth -> colour
     segment    segment.segment         HSV mask, closing, contours >= ratio x the longest, filled
-    occlusion  occlusion               AND with the reference run's mask (thesis 4.6.1)
+    occlusion  occlusion               AND with the reference run's mask (thesis 4.6.1), [blobs of the DLO's colour left out]
     cloud      cloud.cloud_pixels      deprojection of the kept pixels (camera frame)
     downsample cloud.voxel_centres     voxel grid, [tube gate,] statistical outlier removal (cloud.remove_outliers)
     fit        fit.fit_curve           [surface to axis,] + gripper points, Lasso y(x), z(x), samples, AMSE
@@ -24,9 +24,11 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
+import cv2
 import numpy as np
 
 from cell.tracker import camera_model as cm
+from cell.tracker.blobs import blob_mask, blob_width_m
 from cell.tracker.cloud import cloud_pixels, deproject_pixels, remove_outliers, surface_to_axis, voxel_centres
 from cell.tracker.curve import arc_length_m, fit_chain, longest_unseen_m, misfit_m2, resample
 from cell.tracker.depth import band_image
@@ -147,6 +149,8 @@ class Tracker:
         watch.lap("segment")
 
         keep, ref_note = self._occlusion(seg, grips_base, counts, image_shape)
+        keep, blob_note = self._without_blobs(seg, band, frame, keep)
+        ref_note += blob_note
         watch.lap("occlusion")
 
         u, v, raw = cloud_pixels(seg, band, keep)
@@ -216,6 +220,20 @@ class Tracker:
         keep = and_masks(seg.contour_mask, ref.mask(index).over(seg.roi))
         counts.update(reference_frame=index, reference_px=int(np.count_nonzero(keep)))
         return keep, f"; ANDed with reference frame {index} ({distance * 1e3:.1f} mm away)"
+
+    def _without_blobs(self, seg, band, frame, keep):
+        """`keep` (None: the whole contour mask) less the blobs of the DLO's colour (cell.tracker.blobs)."""
+        p = self.params
+        if p.blobs != "remove":
+            return keep, ""
+        blob = blob_mask(seg.contour_mask, seg.roi, band, frame.color_intrinsics.fx, frame.depth_scale_m,
+                         p.dlo_diameter_m)
+        if blob is None:
+            return keep, ""
+        free = cv2.bitwise_not(blob)
+        keep = free if keep is None else cv2.bitwise_and(keep, free)
+        return keep, (f"; {cv2.countNonZero(blob)} px of something of the DLO's colour wider than "
+                      f"{blob_width_m(p.dlo_diameter_m) * 1e3:.0f} mm left out")
 
     def _fit(self, frame, prepared: "_Prepared") -> Shape:
         p = self.params

@@ -104,7 +104,8 @@ def _summary(contents) -> str:
 
 
 def test_a_stalled_viewer_costs_the_job_nothing(tmp_path, calibration_file):
-    job = Job(tmp_path, calibration_file, duration_s=2.0)
+    # 4 s: even a loaded machine's 9 frames/s send more than the viewer's 128-message backlog holds
+    job = Job(tmp_path, calibration_file, duration_s=4.0)
     # reads nothing more once subscribed, and never gives up on the server: only the job can end it
     stalled = _connect(job.url(), max_queue=1, keepalive=False)
     stalled.wait_for_topics(LOG_CHANNELS.keys() | LIVE_CHANNELS.keys())

@@ -142,12 +142,12 @@ def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch
     assert worst["gravity"] < 0.0025 and worst["none"] > worst["gravity"] + 0.0015, worst
 
 
-def still_s_tracked(frames):
-    """Frames of the S standing still, a tracker given its true length and the first two
-    tracked: (rig, frames, tracker, length)."""
+def still_s_tracked(frames, **params):
+    """Frames of the S standing still, a tracker given its true length (and `params`) and the
+    first two tracked: (rig, frames, tracker, length)."""
     rig, frames = sequence("s", frames=frames, step_m=(0.0, 0.0, 0.0))
     length = float(np.linalg.norm(np.diff(frames[0][2], axis=0), axis=1).sum())
-    tracker = Tracker(curve_params(held_length_m=length), rig.calibration)
+    tracker = Tracker(curve_params(held_length_m=length, **params), rig.calibration)
     for frame, reply, _, _ in frames[:2]:
         assert tracker.track(frame, reply).status == "tracked"
     return rig, frames, tracker, length
@@ -204,21 +204,60 @@ def test_the_curve_is_the_default_and_the_polynomial_stays_selectable():
     assert ts.params_for("DLO7").shape_model == "polynomial"  # the thesis's set
 
 
+def with_box(frames, i, lift_m):
+    """Frame `i` of `frames` with a 6 x 4 x 3 cm box of the DLO's colour centred `lift_m` above its middle."""
+    _, _, truth, scene = frames[i]
+    middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
+    box = ts.Box((middle[0], middle[1], middle[2] + lift_m), (0.03, 0.02, 0.015), scene.dlo.color_bgr)
+    return dataclasses.replace(scene, others=scene.others + (box,)), truth
+
+
 def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
-    """The S tracked clear, then a 6 x 4 x 3 cm box of the DLO's colour 4 cm above its middle:
-    the tube gate leaves the box's voxels out (less than 70 % kept), so a fresh chain through
-    the whole cloud is tried; it goes by the box and explains the tube's own points worse, so
-    the warm chain is kept and stays on the DLO."""
-    rig, frames, tracker, _ = still_s_tracked(4)
-    for i, (_, _, truth, scene) in enumerate(frames[2:], start=2):
-        middle = scene.dlo.axis_base_m[len(scene.dlo.axis_base_m) // 2]
-        box = ts.Box((middle[0], middle[1], middle[2] + 0.04), (0.03, 0.02, 0.015), scene.dlo.color_bgr)
-        frame, reply = ts.render(rig, dataclasses.replace(scene, others=scene.others + (box,)), i, robot_error_m=ERROR)
+    """The S tracked clear, then a 6 x 4 x 3 cm box of the DLO's colour 4 cm above its middle,
+    kept in the mask (`blobs: keep`, as the thesis does): the tube gate leaves the box's voxels
+    out (less than 70 % kept), so a fresh chain through the whole cloud is tried; it goes by
+    the box and explains the tube's own points worse, so the warm chain is kept and stays on
+    the DLO."""
+    rig, frames, tracker, _ = still_s_tracked(4, blobs="keep")
+    for i in (2, 3):
+        scene, truth = with_box(frames, i, 0.04)
+        frame, reply = ts.render(rig, scene, i, robot_error_m=ERROR)
         shape = tracker.track(frame, reply)
         assert shape.counts["gated_pts"] < 0.7 * shape.counts["downsampled_pts"], shape.counts
         assert "whole cloud" not in shape.message, shape.message
         e = errors_mm(shape, truth)
         assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
+
+
+@pytest.mark.parametrize("lift_m", [0.04, 0.018])
+def test_a_box_of_its_colour_on_or_above_it_is_left_out_of_the_mask(lift_m):
+    """The same box 4 cm above the S, and resting on it (its 3 cm height centred 1.8 cm above the
+    axis, the DLO 6 mm thick): wider than any stretch of the DLO, its pixels are left out of
+    the contour mask (the default, `blobs: remove`), so nothing of it reaches the cloud: the
+    tube keeps nearly every voxel and the curve stays on the DLO, within 3 mm mean and 10 mm max.
+    Kept in the mask (`blobs: keep`), the box's top (about 80 x 55 px) is in the cloud."""
+    rig, frames, tracker, _ = still_s_tracked(3)
+    _, _, kept_tracker, _ = still_s_tracked(3, blobs="keep")
+    scene, truth = with_box(frames, 2, lift_m)
+    frame, reply = ts.render(rig, scene, 2, robot_error_m=ERROR)
+    shape = tracker.track(frame, reply)
+    assert "of the DLO's colour wider than 25 mm left out" in shape.message, shape.message
+    assert shape.counts["gated_pts"] >= 0.9 * shape.counts["downsampled_pts"], shape.counts
+    e = errors_mm(shape, truth)
+    assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
+    kept = kept_tracker.track(frame, reply)
+    assert "left out" not in kept.message
+    assert kept.counts["cloud_pts"] > shape.counts["cloud_pts"] + 2000, (kept.counts, shape.counts)
+
+
+def test_no_stretch_of_the_dlo_is_taken_for_a_blob(shape_run):
+    """Loop, S and U, each frame: nothing of the DLO itself (its bends, the gripper fingers, the
+    same-kind DLO on the table, the free end) is wider than a blob, so the mask keeps it whole."""
+    name, (rig, frames) = shape_run
+    tracker = Tracker(curve_params(), rig.calibration)
+    for frame, reply, _, _ in frames:
+        shape = tracker.track(frame, reply)
+        assert "left out" not in shape.message, (name, shape.message)
 
 
 def test_depths_weigh_less_than_image_coordinates(monkeypatch):

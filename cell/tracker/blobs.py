@@ -1,0 +1,73 @@
+"""Blobs of the DLO's colour touching it, left out of the contour mask (beyond the thesis).
+
+Without a reference run (thesis 4.6.1), an object of the DLO's colour that touches
+it (a box resting on it, a part lying across it) joins its contour, and the curve
+is drawn onto the object's points. Such an object is wider than any stretch of the
+DLO: a mask pixel farther than half of `BLOB_WIDTH` from the mask's edge, measured
+in metres at the pixel's own depth, lies inside something wider than that, and its
+disc belongs to the object. The object is every mask pixel within that radius (and
+a `MARGIN` for its fringe) of such a core pixel, the morphological opening of the
+mask rebuilt from its core; the DLO's own stretches leading into it stay, and the
+stretch it hides is bridged as any hidden stretch is.
+
+`BLOB_WIDTH` is the larger of `BLOB_DIAMETERS` DLO diameters and `BLOB_MIN_WIDTH_M`:
+two strands side by side, with the closing's gap between them filled, stay below
+both (a 4 mm DLO's two strands and a 6 mm gap: 14 mm); the scoreboard's box
+(6 x 4 cm) is above both.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from cell.tracker.depth import BandImage
+from cell.tracker.roi import Roi
+
+#: an object is a blob where it is wider than this many DLO diameters ...
+BLOB_DIAMETERS = 3.0
+#: ... and wider than this (m)
+BLOB_MIN_WIDTH_M = 0.025
+#: the blob's fringe left out with it (m beyond the rebuilt opening: shading, mixed pixels)
+MARGIN_M = 0.003
+
+
+def blob_width_m(diameter_m: float) -> float:
+    """The width (m) above which a region of the mask is no stretch of a DLO of `diameter_m`."""
+    return max(BLOB_DIAMETERS * diameter_m, BLOB_MIN_WIDTH_M)
+
+
+def blob_mask(contour_mask: np.ndarray, roi: Roi, band: BandImage, fx_px: float, depth_scale_m: float,
+              diameter_m: float) -> np.ndarray | None:
+    """The pixels (over `roi`, uint8 255) of the contour mask that belong to blobs, or None when there is none.
+
+    `band` gives each colour pixel's depth (raw units, 0: none); `fx_px` is the colour camera's focal
+    length in pixels, so that a pixel's distance to the mask's edge, d_px * z / fx, is in metres.
+    """
+    if contour_mask.size == 0 or band.roi.empty:
+        return None
+    half_m = blob_width_m(diameter_m) / 2.0
+    far_m = float(band.depth_raw.max()) * depth_scale_m
+    if far_m <= 0.0:
+        return None
+    # most frames have no blob: a core pixel lies more than half_m * fx / far_m px from the mask's
+    # edge, so the square of half side h <= that / sqrt(2) round it is all mask; where an erosion
+    # by that square (separable, a tenth of the distance transform's time) leaves nothing, no pixel is one
+    h = int(half_m * fx_px / far_m / np.sqrt(2.0))
+    if h >= 1 and not cv2.erode(contour_mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
+        return None
+    inside_px = cv2.distanceTransform(contour_mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    z_m = np.zeros(roi.shape, np.float32)
+    r = band.roi
+    z_m[r.y0 - roi.y0:r.y1 - roi.y0, r.x0 - roi.x0:r.x1 - roi.x0] = band.depth_raw * np.float32(depth_scale_m)
+    # d_px * z / fx > half: a pixel without depth (z 0) is never a core pixel
+    core = inside_px * z_m > np.float32(half_m * fx_px)
+    if not core.any():
+        return None
+    # the disc of each core pixel at the core's own depth: the opening of the mask with that disc
+    z_core_m = float(np.median(z_m[core]))
+    radius_px = (half_m + MARGIN_M) * fx_px / z_core_m
+    to_core_px = cv2.distanceTransform(np.where(core, np.uint8(0), np.uint8(255)), cv2.DIST_L2,
+                                       cv2.DIST_MASK_PRECISE)
+    blob = np.where((to_core_px <= radius_px) & (contour_mask > 0), np.uint8(255), np.uint8(0))
+    return blob
