@@ -244,6 +244,8 @@ def test_the_tracker_panel_shows_the_length_against_the_held_length_and_the_unse
                            held_length_mm=520.0, unseen_mm=43.6)
     text = shown(a_snapshot(tracker=curve))
     assert "512 of 520 mm held" in text and "unseen  44 mm at most" in text and "xy — xz — cm²" in text
+    # a log or a pipe gets them on its one line too
+    assert "amse_xy — amse_xz — cm2 length 512/520 mm held unseen 44 mm" in plain_line(a_snapshot(tracker=curve))
 
 
 def test_the_published_snapshot_follows_frames_at_its_rate_and_states_and_events_at_once():

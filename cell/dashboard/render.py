@@ -54,6 +54,8 @@ def plain_line(snapshot: Snapshot) -> str:
             f" | camera {_num(c.fps_measured, '.1f')} fps {c.frames} frames {c.dropped} dropped"
             f" | tracker {t.status or _DASH} pts {len(snapshot.shape_base_m)}"
             f" amse_xy {_num(t.amse_xy_cm2, '.3f')} amse_xz {_num(t.amse_xz_cm2, '.3f')} cm2"
+            f" length {_num(t.length_mm, '.0f')}/{_num(t.held_length_mm, '.0f')} mm held"
+            f" unseen {_num(t.unseen_mm, '.0f')} mm"
             f" latency p50 {_num(t.latency_p50_ms, '.0f')} p99 {_num(t.latency_p99_ms, '.0f')} ms"
             f" tracked/degraded/lost {t.frames_tracked}/{t.frames_degraded}/{t.frames_lost}")
 
