@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from cell.tracker.depth import BandImage
-from cell.tracker.roi import Roi
+from cell.tracker.roi import Roi, placed
 
 #: an object is a blob where it is wider than this many DLO diameters ...
 BLOB_DIAMETERS = 3.0
@@ -57,9 +57,7 @@ def blob_mask(contour_mask: np.ndarray, roi: Roi, band: BandImage, fx_px: float,
     if h >= 1 and not cv2.erode(contour_mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
         return None
     inside_px = cv2.distanceTransform(contour_mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    z_m = np.zeros(roi.shape, np.float32)
-    r = band.roi
-    z_m[r.y0 - roi.y0:r.y1 - roi.y0, r.x0 - roi.x0:r.x1 - roi.x0] = band.depth_raw * np.float32(depth_scale_m)
+    z_m = placed(band.depth_raw, band.roi, roi) * np.float32(depth_scale_m)
     # d_px * z / fx > half: a pixel without depth (z 0) is never a core pixel
     core = inside_px * z_m > np.float32(half_m * fx_px)
     if not core.any():

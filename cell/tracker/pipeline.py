@@ -150,7 +150,6 @@ class Tracker:
 
         keep, ref_note = self._occlusion(seg, grips_base, counts, image_shape)
         keep, blob_note = self._without_blobs(seg, band, frame, keep)
-        ref_note += blob_note
         watch.lap("occlusion")
 
         u, v, raw = cloud_pixels(seg, band, keep)
@@ -172,7 +171,7 @@ class Tracker:
             inliers = surface_to_axis(inliers, p.dlo_diameter_m / 2.0)
             ungated = None if ungated is None else surface_to_axis(ungated, p.dlo_diameter_m / 2.0)
         watch.lap("downsample")
-        notes = ref_note + gate_note
+        notes = ref_note + blob_note + gate_note
         if band_m is not None:
             source = "the last shape" if expected is not None else "the fixed band and the grippers"
             notes += f"; depth band {band_m[0]:.3f}..{band_m[1]:.3f} m from {source}"

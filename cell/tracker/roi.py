@@ -37,6 +37,14 @@ class Roi:
 EMPTY_ROI = Roi(0, 0, 0, 0)
 
 
+def placed(image: np.ndarray, at: Roi, into: Roi) -> np.ndarray:
+    """`image`, the pixels of box `at`, placed into the (larger) box `into`: 0 elsewhere, same dtype."""
+    out = np.zeros(into.shape, image.dtype)
+    if not at.empty:
+        out[at.y0 - into.y0:at.y1 - into.y0, at.x0 - into.x0:at.x1 - into.x0] = image
+    return out
+
+
 def bbox(mask: np.ndarray) -> Roi:
     """The box around the non-zero pixels of a uint8 mask."""
     x, y, w, h = cv2.boundingRect(mask)

@@ -20,7 +20,7 @@ import numpy as np
 
 from cell.tracker.depth import BandImage
 from cell.tracker.params import TrackerParams
-from cell.tracker.roi import Roi, nonzero_xy
+from cell.tracker.roi import Roi, nonzero_xy, placed
 
 #: the colour the thesis paints pixels outside the depth band (BGR)
 ORANGE_BGR = (0, 124, 255)
@@ -61,7 +61,7 @@ def segment(color_bgr: np.ndarray, band: BandImage, params: TrackerParams) -> Se
     if orange:
         hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
         mask = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
-        mask = np.where(_place(band, roi) > 0, mask, np.uint8(255)).astype(np.uint8)
+        mask = np.where(placed(band.band, band.roi, roi) > 0, mask, np.uint8(255)).astype(np.uint8)
     else:
         mask = _colour_mask_in_band(color_bgr, band, roi, params)
     kernel = np.ones((params.closing_kernel_px, params.closing_kernel_px), np.uint8)
@@ -101,14 +101,6 @@ def _colour_mask_in_band(color_bgr: np.ndarray, band: BandImage, roi: Roi, param
         at = (ys - roi.y0) * mask.shape[1] + (xs - roi.x0)
         mask.reshape(-1)[at] = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))[0]
     return mask
-
-
-def _place(band: BandImage, roi: Roi) -> np.ndarray:
-    """The band mask of `band.roi` placed into the (larger) `roi`."""
-    out = np.zeros(roi.shape, np.uint8)
-    if not band.roi.empty:
-        out[band.roi.y0 - roi.y0:band.roi.y1 - roi.y0, band.roi.x0 - roi.x0:band.roi.x1 - roi.x0] = band.band
-    return out
 
 
 def _empty(roi: Roi) -> Segmentation:

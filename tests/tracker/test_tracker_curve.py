@@ -142,15 +142,25 @@ def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch
     assert worst["gravity"] < 0.0025 and worst["none"] > worst["gravity"] + 0.0015, worst
 
 
-def still_s_tracked(frames, **params):
-    """Frames of the S standing still, a tracker given its true length (and `params`) and the
-    first two tracked: (rig, frames, tracker, length)."""
+def still_s(frames):
+    """Frames of the S standing still and its true length: (rig, frames, length)."""
     rig, frames = sequence("s", frames=frames, step_m=(0.0, 0.0, 0.0))
-    length = float(np.linalg.norm(np.diff(frames[0][2], axis=0), axis=1).sum())
+    return rig, frames, float(np.linalg.norm(np.diff(frames[0][2], axis=0), axis=1).sum())
+
+
+def tracked_first_two(rig, frames, length, **params):
+    """A tracker given the S's true length (and `params`) that has tracked its first two frames."""
     tracker = Tracker(curve_params(held_length_m=length, **params), rig.calibration)
     for frame, reply, _, _ in frames[:2]:
         assert tracker.track(frame, reply).status == "tracked"
-    return rig, frames, tracker, length
+    return tracker
+
+
+def still_s_tracked(frames, **params):
+    """Frames of the S standing still, a tracker given its true length (and `params`) and the
+    first two tracked: (rig, frames, tracker, length)."""
+    rig, frames, length = still_s(frames)
+    return rig, frames, tracked_first_two(rig, frames, length, **params), length
 
 
 def test_a_hand_over_the_dlo_is_bridged_and_reported_unseen():
@@ -236,8 +246,8 @@ def test_a_box_of_its_colour_on_or_above_it_is_left_out_of_the_mask(lift_m):
     the contour mask (the default, `blobs: remove`), so nothing of it reaches the cloud: the
     tube keeps nearly every voxel and the curve stays on the DLO, within 3 mm mean and 10 mm max.
     Kept in the mask (`blobs: keep`), the box's top (about 80 x 55 px) is in the cloud."""
-    rig, frames, tracker, _ = still_s_tracked(3)
-    _, _, kept_tracker, _ = still_s_tracked(3, blobs="keep")
+    rig, frames, length = still_s(3)
+    tracker, kept_tracker = (tracked_first_two(rig, frames, length, blobs=blobs) for blobs in ("remove", "keep"))
     scene, truth = with_box(frames, 2, lift_m)
     frame, reply = ts.render(rig, scene, 2, robot_error_m=ERROR)
     shape = tracker.track(frame, reply)
