@@ -4,8 +4,11 @@
                           [--baseline REV]
 
 Per size, once: a RealSense recording (.db3) of `--frames` frames of the simulated
-cell (grippers where the job's path starts) and a calibration of the simulated
-camera at that size. The job is the main one with its arms all but still (0.1 mm/s,
+cell (grippers where the bench job's path starts: `sized_job`) and a calibration of the simulated
+camera at that size. The recording holds the images as the camera delivered them,
+as a live D435i hands them over; `f2+zrec` plays one made with librealsense's
+recorder default, lossless compression, whose decoding costs 12 to 14 ms of CPU a
+848x480 frame (docs/supervisor.md). The job is the main one with its arms all but still (0.1 mm/s,
 so the robot reports the grippers the recording shows) and a long hold: the end of
 the recording ends each run. Then per variant (a column; VARIANTS below) `cell run JOB
 --camera REC.db3` in a process of its own until the recording ends; variants with
@@ -24,8 +27,10 @@ ms per frame, the in-loop tracker p50/p99 (each shape's total latency) and log b
 per frame. The tracker's own time: the same logged frames and replies replayed in this
 process by the tracker the log was made with (`cell replay`'s, which also proves the
 replay bit-exact), once a round, on that round's first log (so under the round's
-load), medians over the rounds. Writer CPU ms per frame: the run's frames written again through
-JobLogWriter in the variant's format, the writer thread's CPU time over the frames.
+load), medians over the rounds; this process sets up its heap as `cell run`'s is
+(cell/heap.py). Writer CPU ms per frame: the run's frames written again through
+JobLogWriter in the variant's format and code, in a process of its own whose heap is
+set up the same way, the writer's CPU time over the frames.
 
 Targets (848x480, full log): >= 90 frames/s; loop ms per frame <= 2.5x the tracker's
 own mean; in-loop p99 <= 2x the standalone p99; with the dashboard >= 95 % of the
@@ -56,14 +61,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "faults"))
 
+from cell.heap import keep_freed_memory  # noqa: E402
 from cell.commands.replay import tracker_from_log  # noqa: E402
 from cell.joblog import read_log  # noqa: E402
-from cell.joblog.convert import convert  # noqa: E402
 from cell.joblog.replay import replay  # noqa: E402
 from faults_helpers import MAIN_JOB, record_simulated_cell  # noqa: E402
 
@@ -78,6 +84,9 @@ class Variant:
     extra: tuple[str, ...] = ()  # more `cell run` options (e.g. a live viewer)
     live: bool = False  # `--live` with a viewer (its own process) subscribed to every channel, reading all
     code: Path = ROOT  # the cell's code this column runs (a baseline revision's export)
+    #: "raw": the recording's images stored as the camera delivered them, as a live D435i hands them over;
+    #: "compressed": librealsense's lossless compression (its recorder's default), decoded again on playback
+    recording: str = "raw"
 
 
 VARIANTS = (
@@ -85,6 +94,7 @@ VARIANTS = (
     Variant("f2+dash", 2, True),
     Variant("f2+live", 2, False, live=True),
     Variant("f2+server", 2, False, extra=("--live", "0")),  # the live view serving no viewer
+    Variant("f2+zrec", 2, False, recording="compressed"),
     Variant("f1", 1, False),
     Variant("f1+dash", 1, True),
 )
@@ -97,6 +107,7 @@ class Row:
     exit_code: int
     message: str
     frames: int = 0
+    tracked: int = 0  # frames whose shape is "tracked" (not degraded or lost)
     fps: float = float("nan")
     loop_ms: float = float("nan")
     p50_ms: float = float("nan")
@@ -116,12 +127,18 @@ _BENCH_JOB = (("speed_mm_s: 20.0", "speed_mm_s: 0.1"), ("orientation_speed_deg_s
 
 
 def sized_job(folder: Path, width: int, height: int) -> Path:
+    """The bench's job at this size. Its path starts at the main job's second waypoints, where the hose is
+    bent: at the first it lies straight, and a straight metallic hose returns almost no depth to the
+    synthetic D435i (198 of 199 frames degraded), which would time the tracker on next to no points."""
     text = MAIN_JOB.read_text(encoding="utf-8")
     for old, new in _BENCH_JOB + (("width_px: 848", f"width_px: {width}"), ("height_px: 480", f"height_px: {height}")):
         assert old in text, f"{MAIN_JOB} no longer holds {old!r}"
         text = text.replace(old, new)
+    job = yaml.safe_load(text)
+    for arm in ("right", "left"):
+        job["path"][arm] = job["path"][arm][1:]
     path = folder / f"quadratic_dlo8_{width}x{height}.yaml"
-    path.write_text(text, encoding="utf-8")
+    path.write_text(yaml.safe_dump(job, sort_keys=False), encoding="utf-8")
     return path
 
 
@@ -169,10 +186,31 @@ def start_viewer(argv: list[str]) -> subprocess.Popen:
                             stdout=subprocess.PIPE, text=True)
 
 
-def measure(log: Path, row: Row, log_format: int, scratch: Path) -> None:
+#: The run's frames written again through JobLogWriter with the variant's code, in a process whose heap
+#: is set up as `cell run`'s (cell/heap.py; revisions before it: the tracker's, which `cell run` made first).
+_REWRITE = """
+import sys
+try:
+    from cell.heap import keep_freed_memory
+except ImportError:
+    from cell.tracker.heap import keep_freed_memory
+keep_freed_memory()
+from cell.joblog.convert import convert
+print(convert(sys.argv[1], sys.argv[2], log_format=int(sys.argv[3])).cpu_s)
+"""
+
+
+def writer_cpu_s(log: Path, copy: Path, log_format: int, code: Path) -> float:
+    done = subprocess.run([sys.executable, "-c", _REWRITE, str(log), str(copy), str(log_format)], cwd=code,
+                          env=dict(os.environ, PYTHONPATH=str(code)), capture_output=True, text=True, check=True)
+    return float(done.stdout.split()[-1])
+
+
+def measure(log: Path, row: Row, log_format: int, scratch: Path, code: Path = ROOT) -> None:
     contents = read_log(log)
     times = np.array(sorted(contents.frame_log_times_ns.values()), dtype=np.float64) / 1e9
     row.frames = len(contents.frames)
+    row.tracked = sum(shape.status == "tracked" for shape in contents.shapes.values())
     if row.frames >= 2:
         row.fps = (row.frames - 1) / (times[-1] - times[0])
         row.loop_ms = 1000.0 / row.fps
@@ -184,8 +222,7 @@ def measure(log: Path, row: Row, log_format: int, scratch: Path) -> None:
         row.rtt_p50_ms, row.rtt_p99_ms = (float(v) for v in np.percentile(rtts, [50, 99]))
     row.bytes_per_frame = log.stat().st_size / max(1, row.frames)
     copy = scratch / f"rewrite-{log_format}-{time.monotonic_ns()}.mcap"
-    writer = convert(log, copy, log_format=log_format)
-    row.writer_cpu_ms = writer.cpu_s * 1000.0 / max(1, row.frames)
+    row.writer_cpu_ms = writer_cpu_s(log, copy, log_format, code) * 1000.0 / max(1, row.frames)
     copy.unlink()
 
 
@@ -212,7 +249,9 @@ def standalone(log: Path) -> dict:
 def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ...], rounds: int, folder: Path) -> None:
     job = sized_job(folder, width, height)
     t0 = time.perf_counter()
-    recording = record_simulated_cell(job, folder / f"cell_{width}x{height}.db3", frames)
+    recordings = {kind: record_simulated_cell(job, folder / f"cell_{width}x{height}_{kind}.db3", frames,
+                                              compressed=kind == "compressed")
+                  for kind in sorted({v.recording for v in variants})}
     calibration = folder / f"calibration_{width}x{height}.yaml"
     code, tail = run_cell(["calibrate", str(job), "--calibration", str(calibration)], dashboard=False)
     assert code == 0, tail
@@ -222,7 +261,7 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
     for round_ in range(rounds):
         for variant in variants:
             log_dir = folder / f"logs_{width}x{height}_{variant.name}_{round_}"
-            argv = ["run", str(job), "--camera", str(recording), "--calibration", str(calibration), "--log-dir",
+            argv = ["run", str(job), "--camera", str(recordings[variant.recording]), "--calibration", str(calibration), "--log-dir",
                     str(log_dir), "--log-format", str(variant.log_format), *variant.extra]
             if not variant.dashboard:
                 argv.append("--no-dashboard")
@@ -237,7 +276,7 @@ def bench_size(width: int, height: int, frames: int, variants: tuple[Variant, ..
             logs = sorted(log_dir.glob("*.mcap"))
             if logs:
                 row.log = logs[-1]
-                measure(row.log, row, variant.log_format, folder)
+                measure(row.log, row, variant.log_format, folder, variant.code)
                 # the tracker alone once a round, on the round's first log: under the same load as the round
                 if len(alone_runs) == round_:
                     alone_runs.append(standalone(row.log))
@@ -262,7 +301,7 @@ def median_row(rows: list[Row]) -> Row:
     """Each number the median over the rounds; the exit code the worst, the log the first run's."""
     out = Row(max(r.exit_code for r in rows), next((r.message for r in rows if r.exit_code), rows[0].message),
               extra=rows[-1].extra)
-    for name in ("frames", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms", "rtt_p50_ms",
+    for name in ("frames", "tracked", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms", "rtt_p50_ms",
                  "rtt_p99_ms"):
         setattr(out, name, type(getattr(rows[0], name))(np.median([getattr(r, name) for r in rows])))
     return out
@@ -275,6 +314,7 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
     line("", names)
     line("exit code", [str(rows[n].exit_code) for n in names])
     line("frames", [str(rows[n].frames) for n in names])
+    line("  tracked", [str(rows[n].tracked) for n in names])
     line("frames/s", [f"{rows[n].fps:.1f}" for n in names])
     line("loop ms per frame", [f"{rows[n].loop_ms:.2f}" for n in names])
     mean = alone.get("mean_ms", float("nan"))
@@ -348,11 +388,12 @@ def with_baseline(variants: tuple[Variant, ...], revision: str, folder: Path) ->
     code.mkdir()
     archive = subprocess.run(["git", "archive", revision, "cell"], cwd=ROOT, capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(code)], input=archive, check=True)
-    return variants + tuple(Variant(f"{v.name}@{revision}", v.log_format, v.dashboard, v.extra, v.live, code)
-                            for v in variants)
+    return variants + tuple(Variant(f"{v.name}@{revision}", v.log_format, v.dashboard, v.extra, v.live, code,
+                                    v.recording) for v in variants)
 
 
 def main() -> int:
+    keep_freed_memory()  # the tracker alone runs here as in `cell run`'s process
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--sizes", default="848x480,1280x720")

@@ -14,20 +14,24 @@ from cell.job import Camera
 
 def open_camera(spec: str, *, job_camera: Camera, render: RenderFn | None = None, processing: str = "raw",
                 profile: CameraGeometry | None = None, realtime: bool = True,
-                record_to: str | Path | None = None, faults: Faults | None = None) -> CameraSource:
+                record_to: str | Path | None = None, record_compressed: bool = True,
+                faults: Faults | None = None) -> CameraSource:
     """A not yet started source for `spec`: "sim", "realsense", or a path ending in .bag or .db3.
 
     `job_camera` gives resolution, frame rate and serial. For "sim", `render`
     draws the frames and `profile` is the simulated camera's geometry (default:
-    a nominal D435i at the job's resolution); `realtime` and `record_to` are
-    the synthetic camera's options, `faults` its rehearsed device faults.
+    a nominal D435i at the job's resolution); `realtime`, `record_to` and
+    `record_compressed` (librealsense's lossless image compression in the
+    recording, its default) are the synthetic camera's options, `faults` its
+    rehearsed device faults.
     """
     if spec == "sim":
         if render is None:
             raise CameraError("camera source 'sim' needs a render callable (the simulated cell's renderer)")
         geometry = profile or d435i_geometry(job_camera.width_px, job_camera.height_px)
         return SyntheticCamera.from_geometry(geometry, job_camera.fps, render, processing=processing,
-                                             record_to=record_to, realtime=realtime,
+                                             record_to=record_to, record_compressed=record_compressed,
+                                             realtime=realtime,
                                              faults=faults or Faults())
     if spec == "realsense":
         return RealSenseCamera(job_camera.width_px, job_camera.height_px, job_camera.fps,

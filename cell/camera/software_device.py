@@ -59,7 +59,8 @@ def _join_halves(halves: dict) -> rs.processing_block:
 class SoftwareRgbd:
     """A depth + colour software device streaming into a syncer; `close()` releases it."""
 
-    def __init__(self, geometry: CameraGeometry, fps: int, serial: str, record_to: str | Path | None = None):
+    def __init__(self, geometry: CameraGeometry, fps: int, serial: str, record_to: str | Path | None = None,
+                 record_compressed: bool = True):
         self.geometry, self.fps = geometry, int(fps)
         device = rs.software_device()
         device.register_info(rs.camera_info.name, DEVICE_NAME)
@@ -74,7 +75,9 @@ class SoftwareRgbd:
         depth_sensor.add_read_only_option(rs.option.depth_units, float(geometry.depth_scale_m))
         self.depth_profile.register_extrinsics_to(self.color_profile, extrinsics_to_rs(geometry.depth_to_color))
         self._device = device
-        self._recorder = rs.recorder(str(record_to), device) if record_to is not None else None
+        # librealsense's recorder compresses the images losslessly by default; playing such a file back decodes
+        # them (12 to 14 ms of CPU a 848x480 frame here, against 1.5 to 1.9 ms uncompressed: docs/supervisor.md)
+        self._recorder = rs.recorder(str(record_to), device, bool(record_compressed)) if record_to is not None else None
         self._injectors = (depth_sensor, color_sensor)
         self._syncer = rs.syncer(_SYNCER_QUEUE)
         self._halves: dict = {}

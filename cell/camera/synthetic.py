@@ -53,7 +53,7 @@ class SyntheticCamera(CameraSource):
     def __init__(self, color_intrinsics: Intrinsics, depth_intrinsics: Intrinsics, depth_to_color: Extrinsics,
                  depth_scale_m: float, fps: int, render: RenderFn, processing: str = "raw",
                  record_to: str | Path | None = None, *, realtime: bool = True, faults: Faults = Faults(),
-                 serial: str = "SIM-D435I"):
+                 serial: str = "SIM-D435I", record_compressed: bool = True):
         super().__init__(processing)
         if not fps > 0:
             raise CameraError(f"fps must be positive, got {fps}")
@@ -65,6 +65,7 @@ class SyntheticCamera(CameraSource):
                                                float(depth_scale_m))
         self.fps, self.render, self.realtime, self.faults, self.serial = int(fps), render, realtime, faults, serial
         self.record_to = Path(record_to) if record_to is not None else None
+        self.record_compressed = bool(record_compressed)
         self._device: SoftwareRgbd | None = None
         self._assembler: FrameAssembler | None = None
         self._reset_clock()
@@ -100,7 +101,8 @@ class SyntheticCamera(CameraSource):
         if self._device is not None:
             raise CameraError(f"{self.description} is already started")
         try:
-            device = SoftwareRgbd(self._sensor_geometry, self.fps, self.serial, self.record_to)
+            device = SoftwareRgbd(self._sensor_geometry, self.fps, self.serial, self.record_to,
+                                  self.record_compressed)
         except (RuntimeError, ValueError) as exc:
             raise CameraError(f"cannot start {self.description}: {exc}") from None
         geometry = geometry_from_profiles(device.depth_profile, device.color_profile, device.depth_scale_m())

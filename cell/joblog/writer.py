@@ -43,6 +43,7 @@ import numpy as np
 import orjson
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
+from cell.heap import keep_freed_memory
 from cell.joblog import channels as ch
 from cell.joblog import foxglove, foxglove_json
 from cell.joblog.chain import GENESIS, assemble, link, link_digest
@@ -173,6 +174,7 @@ class JobLogWriter:
         self.log_format = log_format
         self.color_codec = color_codec if log_format == 2 else "raw"
         self.cpu_s = 0.0
+        keep_freed_memory()  # a frame's megabyte buffers would fault their pages in again every frame (cell/heap.py)
         self._file = self._open(min_free_bytes)
         self._t0_wall_ns, self._t0_mono_ns = time.time_ns(), time.monotonic_ns()
         try:

@@ -33,7 +33,7 @@ from cell.tracker.cloud import cloud_pixels, deproject_pixels, remove_outliers, 
 from cell.tracker.curve import arc_length_m, fit_chain, longest_unseen_m, misfit_m2, resample
 from cell.tracker.depth import band_image
 from cell.tracker.fit import fit_curve, fitting_frame, usable_degree
-from cell.tracker.heap import keep_freed_memory
+from cell.heap import keep_freed_memory
 from cell.tracker.occlusion import MaskCrop, ReferenceMasks, and_masks
 from cell.tracker.params import TrackerError, TrackerParams
 from cell.tracker.prior import MAX_TRAVEL_M, Prior, adaptive_band_m, in_tube

@@ -8,8 +8,8 @@ from camera_helpers import RECORDED_EXTRINSICS_ATOL, assert_frame_geometry, asse
 from cell.camera import CameraError, RecordingCamera, RecordingEnded, RecordingError
 
 
-def record(geometry, scene, path, count, processing="raw"):
-    with synthetic(geometry, scene, processing=processing, record_to=path) as camera:
+def record(geometry, scene, path, count, processing="raw", compressed=True):
+    with synthetic(geometry, scene, processing=processing, record_to=path, record_compressed=compressed) as camera:
         return [camera.next_frame() for _ in range(count)]
 
 
@@ -24,12 +24,22 @@ def play(path, processing="raw", pause_s=0.0):
     return frames
 
 
-def test_playback_is_bit_identical_to_the_live_frames(small_geometry, scene, tmp_path):
+@pytest.mark.parametrize("compressed", [True, False])  # librealsense's lossless compression, or the images as they came
+def test_playback_is_bit_identical_to_the_live_frames(small_geometry, scene, tmp_path, compressed):
     path = tmp_path / "run.db3"
-    live = record(small_geometry, scene, path, 8)
+    live = record(small_geometry, scene, path, 8, compressed=compressed)
     played = play(path)
     assert_same_frames(played, live)
     assert [f.index for f in played] == list(range(8))
+    assert ("compressed" in _topics(path)) == compressed
+
+
+def _topics(path) -> str:
+    """The recording's topic names (a SQLite file of ROS 2's rosbag2)."""
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        return " ".join(name for (name,) in db.execute("SELECT name FROM topics"))
 
 
 def test_playback_with_processing_equals_live_processing(small_geometry, scene, tmp_path):

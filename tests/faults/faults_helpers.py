@@ -51,10 +51,11 @@ def cell_command(argv: list[str], cwd: Path | None = None, timeout_s: float = 12
     return Outcome(done.returncode, done.stdout, done.stderr)
 
 
-def record_simulated_cell(job_path: Path, path: Path, frames: int) -> Path:
+def record_simulated_cell(job_path: Path, path: Path, frames: int, compressed: bool = True) -> Path:
     """A RealSense recording (.db3) of `frames` frames of the job's simulated cell, grippers where the path starts.
 
-    Recorded through pyrealsense2's recorder from the synthetic D435i, as `--camera sim` streams it.
+    Recorded through pyrealsense2's recorder from the synthetic D435i, as `--camera sim` streams it;
+    `compressed`: the recorder's lossless image compression (its default).
     """
     from cell.assembly import ReportedPoses, SimulatedScene
     from cell.camera import open_camera
@@ -63,7 +64,7 @@ def record_simulated_cell(job_path: Path, path: Path, frames: int) -> Path:
     job = load_job(job_path)
     scene = SimulatedScene(job, ReportedPoses(job).clamp_poses_base)
     camera = open_camera("sim", job_camera=job.camera, render=scene.render, profile=scene.geometry, realtime=False,
-                         record_to=path)
+                         record_to=path, record_compressed=compressed)
     camera.start()
     try:
         for _ in range(frames):

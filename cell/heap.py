@@ -2,11 +2,18 @@
 
 glibc's malloc gives a block above its mmap threshold (128 KiB at first, raised as larger
 blocks are freed) a mapping of its own and returns the free top of the heap to the kernel
-beyond its trim threshold. A frame's arrays (depth and mask crops, the z-buffer, index
-arrays: 0.1 to 1 MB each) then fault their pages in afresh on every frame: 150 to 360
-minor page faults a frame at 848x480, about 1 ms of the tracker's 5 on one core. Fixed
-thresholds keep such blocks in the heap and the heap's top mapped; the process holds on to
-up to TRIM_THRESHOLD_B of free heap instead.
+beyond its trim threshold (a thread's own arena: at once, with `madvise`). A frame's
+arrays then fault their pages in afresh on every frame:
+- the tracker's (depth and mask crops, the z-buffer, index arrays: 0.1 to 1 MB each):
+  150 to 360 minor page faults a frame at 848x480, about 1 ms of its 5 on one core;
+- the log writer's thread (the images' copies, the PNG, the chunk and its compressed
+  bytes, about 1 MB each): rewriting a 199-frame 848x480 log of the synthetic cell
+  (`cell/joblog/convert.py`) took 10.7 to 12.0 ms of that thread's CPU a frame with
+  glibc's defaults, 7.7 to 9.5 ms with fixed thresholds.
+Fixed thresholds keep such blocks in the heap and the heap's top mapped; the process holds
+on to up to TRIM_THRESHOLD_B of free heap instead. The tracker and the log writer set
+them (whichever comes first); a setting the user made (`MALLOC_MMAP_THRESHOLD_`,
+`MALLOC_TRIM_THRESHOLD_`) is overridden.
 """
 
 from __future__ import annotations
