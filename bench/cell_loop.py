@@ -4,13 +4,14 @@
                           [--baseline REV]
 
 Per size, once: a RealSense recording (.db3) of `--frames` frames of the simulated
-cell (grippers where the bench job's path starts: `sized_job`) and a calibration of the simulated
+cell (grippers where the bench job's path starts) and a calibration of the simulated
 camera at that size. The recording holds the images as the camera delivered them,
 as a live D435i hands them over; `f2+zrec` plays one made with librealsense's
 recorder default, lossless compression, whose decoding costs 12 to 14 ms of CPU a
-848x480 frame (docs/supervisor.md). The job is the main one with its arms all but still (0.1 mm/s,
-so the robot reports the grippers the recording shows) and a long hold: the end of
-the recording ends each run. Then per variant (a column; VARIANTS below) `cell run JOB
+848x480 frame (docs/supervisor.md). The job is the main one from its second
+waypoints, where the hose is bent and tracked (`sized_job`), with its arms all but
+still (0.1 mm/s, so the robot reports the grippers the recording shows) and a long
+hold: the end of the recording ends each run. Then per variant (a column; VARIANTS below) `cell run JOB
 --camera REC.db3` in a process of its own until the recording ends; variants with
 the dashboard run under a pseudo-terminal of 150x50, so it renders as for an operator;
 `f2+live` runs with `--live` and a Foxglove viewer in a process of its own, subscribed to
