@@ -8,8 +8,8 @@ arrays then fault their pages in afresh on every frame:
   150 to 360 minor page faults a frame at 848x480, about 1 ms of its 5 on one core;
 - the log writer's thread (the images' copies, the PNG, the chunk and its compressed
   bytes, about 1 MB each): rewriting a 199-frame 848x480 log of the synthetic cell
-  (`cell/joblog/convert.py`) took 10.7 to 12.0 ms of that thread's CPU a frame with
-  glibc's defaults, 7.7 to 9.5 ms with fixed thresholds.
+  (`cell/joblog/convert.py`) took 9.4 to 10.4 ms of that thread's CPU a frame with
+  glibc's defaults, 6.9 to 7.5 ms with the thresholds below (three runs each, interleaved).
 Fixed thresholds keep such blocks in the heap and the heap's top mapped; the process holds
 on to up to TRIM_THRESHOLD_B of free heap instead. The tracker and the log writer set
 them (whichever comes first); a setting the user made (`MALLOC_MMAP_THRESHOLD_`,
