@@ -28,8 +28,8 @@ ms per frame, the in-loop tracker p50/p99 (each shape's total latency) and log b
 per frame. The tracker's own time: the same logged frames and replies replayed in this
 process by the tracker the log was made with (`cell replay`'s, which also proves the
 replay bit-exact), once a round, on that round's first log (so under the round's
-load), medians over the rounds; this process sets up its heap as `cell run`'s is
-(cell/heap.py). Writer CPU ms per frame: the run's frames written again through
+load), medians over the rounds (its Tracker sets up this process's heap as `cell
+run`'s, cell/heap.py). Writer CPU ms per frame: the run's frames written again through
 JobLogWriter in the variant's format and code, in a process of its own whose heap is
 set up the same way, the writer's CPU time over the frames.
 
@@ -58,7 +58,7 @@ import tempfile
 import termios
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +68,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "faults"))
 
-from cell.heap import keep_freed_memory  # noqa: E402
 from cell.commands.replay import tracker_from_log  # noqa: E402
 from cell.joblog import read_log  # noqa: E402
 from cell.joblog.replay import replay  # noqa: E402
@@ -389,12 +388,10 @@ def with_baseline(variants: tuple[Variant, ...], revision: str, folder: Path) ->
     code.mkdir()
     archive = subprocess.run(["git", "archive", revision, "cell"], cwd=ROOT, capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(code)], input=archive, check=True)
-    return variants + tuple(Variant(f"{v.name}@{revision}", v.log_format, v.dashboard, v.extra, v.live, code,
-                                    v.recording) for v in variants)
+    return variants + tuple(replace(v, name=f"{v.name}@{revision}", code=code) for v in variants)
 
 
 def main() -> int:
-    keep_freed_memory()  # the tracker alone runs here as in `cell run`'s process
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--sizes", default="848x480,1280x720")
