@@ -31,7 +31,10 @@ replay bit-exact), once a round, on that round's first log (so under the round's
 load), medians over the rounds (its Tracker sets up this process's heap as `cell
 run`'s, cell/heap.py). Writer CPU ms per frame: the run's frames written again through
 JobLogWriter in the variant's format and code, in a process of its own whose heap is
-set up the same way, the writer's CPU time over the frames.
+set up the same way, the writer's CPU time over the frames. For a format 2 log of the
+camera's YUYV colour, the same frames are written once more with the colour as a PNG of
+its BGR (how format 2 logged colour before), for the writer's CPU and the bytes of both
+on the same frames.
 
 Targets (848x480, full log): >= 90 frames/s; loop ms per frame <= 2.5x the tracker's
 own mean; in-loop p99 <= 2x the standalone p99; with the dashboard >= 95 % of the
@@ -114,6 +117,9 @@ class Row:
     p99_ms: float = float("nan")
     bytes_per_frame: float = float("nan")
     writer_cpu_ms: float = float("nan")
+    #: format 2 logs of YUYV frames: the writer's CPU and the log's bytes had it logged the colour as a PNG
+    png_writer_cpu_ms: float = float("nan")
+    png_bytes_per_frame: float = float("nan")
     rtt_p50_ms: float = float("nan")  # the robot's GRIPPERS round trip, as the loop measured it
     rtt_p99_ms: float = float("nan")
     log: Path | None = None
@@ -196,12 +202,16 @@ except ImportError:
     from cell.tracker.heap import keep_freed_memory
 keep_freed_memory()
 from cell.joblog.convert import convert
-print(convert(sys.argv[1], sys.argv[2], log_format=int(sys.argv[3])).cpu_s)
+codec = {"color_codec": sys.argv[4]} if len(sys.argv) > 4 else {}
+print(convert(sys.argv[1], sys.argv[2], log_format=int(sys.argv[3]), **codec).cpu_s)
 """
 
 
-def writer_cpu_s(log: Path, copy: Path, log_format: int, code: Path) -> float:
-    done = subprocess.run([sys.executable, "-c", _REWRITE, str(log), str(copy), str(log_format)], cwd=code,
+def writer_cpu_s(log: Path, copy: Path, log_format: int, code: Path, color_codec: str | None = None) -> float:
+    """The CPU the writer's thread spends writing `log` again as `copy` (with the log's own colour codec, or
+    `color_codec`), in a process of its own running the code at `code`."""
+    done = subprocess.run([sys.executable, "-c", _REWRITE, str(log), str(copy), str(log_format)]
+                          + ([color_codec] if color_codec else []), cwd=code,
                           env=dict(os.environ, PYTHONPATH=str(code)), capture_output=True, text=True, check=True)
     return float(done.stdout.split()[-1])
 
@@ -224,6 +234,11 @@ def measure(log: Path, row: Row, log_format: int, scratch: Path, code: Path = RO
     copy = scratch / f"rewrite-{log_format}-{time.monotonic_ns()}.mcap"
     row.writer_cpu_ms = writer_cpu_s(log, copy, log_format, code) * 1000.0 / max(1, row.frames)
     copy.unlink()
+    if log_format == 2 and code == ROOT and contents.frames and contents.frames[0].color_yuyv is not None:
+        # the same frames with the colour as a PNG of its BGR, as before the log held the camera's YUYV
+        row.png_writer_cpu_ms = writer_cpu_s(log, copy, 2, code, "png") * 1000.0 / max(1, row.frames)
+        row.png_bytes_per_frame = copy.stat().st_size / max(1, row.frames)
+        copy.unlink()
 
 
 def standalone(log: Path) -> dict:
@@ -302,7 +317,7 @@ def median_row(rows: list[Row]) -> Row:
     out = Row(max(r.exit_code for r in rows), next((r.message for r in rows if r.exit_code), rows[0].message),
               extra=rows[-1].extra)
     for name in ("frames", "tracked", "fps", "loop_ms", "p50_ms", "p99_ms", "bytes_per_frame", "writer_cpu_ms", "rtt_p50_ms",
-                 "rtt_p99_ms"):
+                 "rtt_p99_ms", "png_writer_cpu_ms", "png_bytes_per_frame"):
         setattr(out, name, type(getattr(rows[0], name))(np.median([getattr(r, name) for r in rows])))
     return out
 
@@ -326,6 +341,9 @@ def table(rows: dict[str, Row], alone: dict, width: int, height: int) -> None:
     line("robot round trip p50 / p99 ms", [f"{rows[n].rtt_p50_ms:.2f}/{rows[n].rtt_p99_ms:.1f}" for n in names])
     line("writer CPU ms per frame", [f"{rows[n].writer_cpu_ms:.2f}" for n in names])
     line("log kB per frame", [f"{rows[n].bytes_per_frame / 1e3:.0f}" for n in names])
+    if any(np.isfinite(rows[n].png_bytes_per_frame) for n in names):
+        line("  colour as PNG: writer CPU ms", [f"{rows[n].png_writer_cpu_ms:.2f}" for n in names])
+        line("  colour as PNG: log kB", [f"{rows[n].png_bytes_per_frame / 1e3:.0f}" for n in names])
     if alone:
         print(f"  tracker alone on the same frames (each round's first log, medians): mean {alone['mean_ms']:.2f} ms, p50 {alone['p50_ms']:.2f}, "
               f"p99 {alone['p99_ms']:.2f} ms; replay identical {alone['identical']}")

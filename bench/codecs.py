@@ -6,7 +6,8 @@ One core (codec threads pinned to 1), every ratio from the same run. For each
 codec and image: encode and decode ms per image (median), compressed bytes, the
 ratio to the raw bytes, and whether the decoded image is bit-identical. Colour:
 the synthetic cell at 848x480 and the real D435 frame of tests/data (640x480,
-its native size, so no resampling smooths its sensor noise). Depth: the
+its native size, so no resampling smooths its sensor noise), and the same two as the
+YUYV a D435i's imager sends (`cell/camera/yuyv.py`), what format 2 logs. Depth: the
 synthetic cell's D435i noise model only (no real depth frame is shipped).
 """
 
@@ -34,6 +35,7 @@ from isal import isal_zlib  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from frames import real_colour, synthetic_frames  # noqa: E402
 
+from cell.camera.yuyv import bgr_to_yuyv  # noqa: E402  the synthetic imager's YUYV
 from cell.joblog.foxglove import png_bgr8  # noqa: E402  the log's own colour encoder (fpng)
 
 cv2.setNumThreads(1)
@@ -181,6 +183,11 @@ def main() -> int:
     frames = synthetic_frames(848, 480, args.frames)
     table("colour bgr8, synthetic cell 848x480", COLOUR, [c for c, _ in frames], args.repeat)
     table("colour bgr8, real D435 frame 640x480", COLOUR, [real_colour(640, 480)], args.repeat * args.frames)
+    # the imager's own bytes (format 2's colour of a YUYV camera): 2/3 of the BGR image's, the kB comparable above
+    table("colour yuyv (the imager's bytes), synthetic cell 848x480", BYTES, [bgr_to_yuyv(c) for c, _ in frames],
+          args.repeat)
+    table("colour yuyv, real D435 frame 640x480", BYTES, [bgr_to_yuyv(real_colour(640, 480))],
+          args.repeat * args.frames)
     table("depth z16, synthetic cell 848x480 (D435i noise model)", DEPTH, [d for _, d in frames], args.repeat)
     return 0
 

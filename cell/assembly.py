@@ -126,7 +126,7 @@ def assemble(job, job_path: str | Path, job_text: str, options: RunOptions) -> C
                                  realtime=options.realtime, faults=options.camera_faults)
         # last: an option that names something unusable must not leave an empty log behind
         log = JobLogWriter(new_log_path(options.log_dir, job.name), job_path, job_text,
-                           log_format=options.log_format)
+                           log_format=options.log_format, color_codec="yuyv" if camera.delivers_yuyv else "png")
         close = started.pop_all().close
     cal_path = calibration_path(job, job_path, options.calibration_file)
 

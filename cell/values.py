@@ -60,7 +60,9 @@ class Frame:
 
     `depth_z16` is the raw depth image in units of `depth_scale_m`, in the depth
     sensor's own pixel grid unless `depth_aligned` says a librealsense `align`
-    block has already mapped it onto the colour grid.
+    block has already mapped it onto the colour grid. `color_yuyv` holds the
+    colour imager's own bytes when the camera delivered YUYV ((H, W, 2) uint8,
+    `cell/camera/yuyv.py`); `color_bgr` is then librealsense's conversion of them.
     """
 
     index: int
@@ -72,6 +74,7 @@ class Frame:
     depth_intrinsics: Intrinsics
     depth_to_color: Extrinsics
     depth_aligned: bool = False
+    color_yuyv: np.ndarray | None = None  # (H, W, 2) uint8, or None for a camera that delivered rgb8 or bgr8
 
 
 @dataclass(frozen=True)

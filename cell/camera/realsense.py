@@ -9,7 +9,8 @@ from cell.camera.source import CameraError, NoCameraFound
 
 
 class RealSenseCamera(PipelineCamera):
-    """Depth z16 and colour rgb8, both at `width_px` x `height_px` and `fps`."""
+    """Depth z16 and colour yuyv (the imager's own format, `cell/camera/yuyv.py`), both at `width_px` x
+    `height_px` and `fps`."""
 
     def __init__(self, width_px: int, height_px: int, fps: int, serial: str | None = None,
                  processing: str = "raw"):
@@ -34,7 +35,11 @@ class RealSenseCamera(PipelineCamera):
                                     f"(connected: {', '.join(serials)})")
             config.enable_device(self.serial)
         config.enable_stream(rs.stream.depth, self.width_px, self.height_px, rs.format.z16, self.fps)
-        config.enable_stream(rs.stream.color, self.width_px, self.height_px, rs.format.rgb8, self.fps)
+        config.enable_stream(rs.stream.color, self.width_px, self.height_px, rs.format.yuyv, self.fps)
+
+    @property
+    def delivers_yuyv(self) -> bool:
+        return True  # what `_configure` asks for
 
     def _start_failed(self, reason: str) -> CameraError:
         return CameraError(f"cannot start {self.description}: {reason}")

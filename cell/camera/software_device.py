@@ -1,4 +1,4 @@
-"""A librealsense software device shaped like a D435i: a depth and a colour sensor.
+"""A librealsense software device shaped like a D435i: a depth (z16) and a colour (yuyv) sensor.
 
 Frames are injected with `on_video_frame` and come back through an `rs.syncer`,
 the matcher a real device's pipeline uses, so a synthetic frame carries
@@ -35,6 +35,9 @@ DEVICE_NAME = "Intel RealSense D435i (synthetic)"
 #: Framesets the syncer may hold before the oldest is dropped: both halves of a split pair fit.
 _SYNCER_QUEUE = 4
 _DEPTH, _COLOR = rs.stream.depth, rs.stream.color
+#: Bytes a pixel of the colour formats a device may stream: the D435i imager's yuyv, or librealsense's rgb8 of it
+#: (what a camera asked for rgb8 delivers, and recordings of one hold).
+_COLOR_BYTES = {rs.format.yuyv: 2, rs.format.rgb8: 3}
 
 
 def _video_stream(kind: rs.stream, fmt: rs.format, bpp: int, uid: int, intrinsics: Intrinsics,
@@ -60,7 +63,7 @@ class SoftwareRgbd:
     """A depth + colour software device streaming into a syncer; `close()` releases it."""
 
     def __init__(self, geometry: CameraGeometry, fps: int, serial: str, record_to: str | Path | None = None,
-                 record_compressed: bool = True):
+                 record_compressed: bool = True, color_format: rs.format = rs.format.yuyv):
         self.geometry, self.fps = geometry, int(fps)
         device = rs.software_device()
         device.register_info(rs.camera_info.name, DEVICE_NAME)
@@ -71,7 +74,7 @@ class SoftwareRgbd:
         self.depth_profile = depth_sensor.add_video_stream(
             _video_stream(_DEPTH, rs.format.z16, 2, 0, geometry.depth_intrinsics, self.fps))
         self.color_profile = color_sensor.add_video_stream(
-            _video_stream(_COLOR, rs.format.rgb8, 3, 1, geometry.color_intrinsics, self.fps))
+            _video_stream(_COLOR, color_format, _COLOR_BYTES[color_format], 1, geometry.color_intrinsics, self.fps))
         depth_sensor.add_read_only_option(rs.option.depth_units, float(geometry.depth_scale_m))
         self.depth_profile.register_extrinsics_to(self.color_profile, extrinsics_to_rs(geometry.depth_to_color))
         self._device = device
@@ -94,10 +97,10 @@ class SoftwareRgbd:
         """The depth unit as the device reports it (librealsense stores it as a float32)."""
         return self._device.first_depth_sensor().get_depth_scale()
 
-    def inject(self, frame_number: int, timestamp_ms: float, color_rgb: np.ndarray, depth_z16: np.ndarray) -> None:
-        """Hand one depth and one colour image (C-contiguous, stream-sized) to the sensors."""
+    def inject(self, frame_number: int, timestamp_ms: float, color: np.ndarray, depth_z16: np.ndarray) -> None:
+        """Hand one depth and one colour image (C-contiguous, stream-sized; yuyv colour (H, W, 2)) to the sensors."""
         for sensor, profile, pixels in ((self._injectors[0], self.depth_profile, depth_z16),
-                                        (self._injectors[1], self.color_profile, color_rgb)):
+                                        (self._injectors[1], self.color_profile, color)):
             frame = rs.software_video_frame()
             frame.pixels = pixels
             frame.bpp = pixels.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1)

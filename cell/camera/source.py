@@ -1,7 +1,8 @@
 """The camera interface every source implements, and the errors it raises.
 
-A source delivers `cell.values.Frame`s as a D435i does: colour converted from
-the rgb8 stream to BGR, depth the raw z16 image in the depth sensor's own grid
+A source delivers `cell.values.Frame`s as a D435i does: colour the imager's
+YUYV bytes and librealsense's BGR conversion of them (a recording's rgb8 or
+bgr8 stream: BGR only), depth the raw z16 image in the depth sensor's own grid
 (`processing="raw"`), or, with `processing="librealsense"`, hole-filled from
 the left and aligned to the colour grid by librealsense itself (thesis 4.1).
 """
@@ -92,6 +93,16 @@ class CameraSource(abc.ABC):
     @abc.abstractmethod
     def frames_dropped(self) -> int:
         """Frames the device produced that this consumer never received."""
+
+    @property
+    @abc.abstractmethod
+    def delivers_yuyv(self) -> bool:
+        """Whether the frames carry the colour imager's YUYV bytes (`Frame.color_yuyv`).
+
+        A log is set up for the colour it will hold before the first frame: a
+        live or synthetic camera knows this from the start, a recording once it
+        has been started or probed (CameraError before).
+        """
 
     @property
     def color_intrinsics(self) -> Intrinsics:

@@ -3,8 +3,10 @@
 `render(frame_number, t_s)` draws the scene at simulated time `t_s` (seconds
 since the camera started, `frame_number / fps`) and returns `(color_bgr,
 depth_z16)`: an (H, W, 3) uint8 BGR image in the colour grid and an (h, w)
-uint16 image in the depth grid, in units of `depth_scale_m`. The images go
-into a `SoftwareRgbd` device and come out as a real device's frames would.
+uint16 image in the depth grid, in units of `depth_scale_m`. The colour goes
+into the device as the YUYV a D435i's imager sends (`bgr_to_yuyv`: the chroma of
+each pixel pair shared), the images come out as a real device's frames would,
+and the colour the tracker sees is librealsense's conversion of that YUYV.
 
 Pacing: with `realtime=True` frame n is captured at `start + n / fps` on the
 wall clock; a consumer slower than `fps` gets the latest captured frame and
@@ -20,7 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import cv2
 import numpy as np
 import pyrealsense2 as rs
 
@@ -28,6 +29,7 @@ from cell.camera.frames import FrameAssembler
 from cell.camera.geometry import CameraGeometry, geometry_from_profiles
 from cell.camera.software_device import SoftwareRgbd
 from cell.camera.source import CameraError, CameraLost, CameraSource
+from cell.camera.yuyv import bgr_to_yuyv, yuyv_size_problem
 from cell.values import Extrinsics, Frame, Intrinsics
 
 RenderFn = Callable[[int, float], tuple[np.ndarray, np.ndarray]]
@@ -59,6 +61,10 @@ class SyntheticCamera(CameraSource):
             raise CameraError(f"fps must be positive, got {fps}")
         if not depth_scale_m > 0:
             raise CameraError(f"depth_scale_m must be positive, got {depth_scale_m}")
+        problem = yuyv_size_problem(color_intrinsics.width, color_intrinsics.height)
+        if problem:  # the imager sends YUYV
+            c = color_intrinsics
+            raise CameraError(f"a synthetic D435i of {c.width}x{c.height} colour: {problem}")
         if record_to is not None and Path(record_to).suffix != ".db3":
             raise CameraError(f"record_to {record_to}: librealsense records .db3 files")
         self._sensor_geometry = CameraGeometry(color_intrinsics, depth_intrinsics, depth_to_color,
@@ -97,6 +103,10 @@ class SyntheticCamera(CameraSource):
     def frames_dropped(self) -> int:
         return self._assembler.dropped if self._assembler is not None else 0
 
+    @property
+    def delivers_yuyv(self) -> bool:
+        return True
+
     def start(self) -> None:
         if self._device is not None:
             raise CameraError(f"{self.description} is already started")
@@ -106,7 +116,7 @@ class SyntheticCamera(CameraSource):
         except (RuntimeError, ValueError) as exc:
             raise CameraError(f"cannot start {self.description}: {exc}") from None
         geometry = geometry_from_profiles(device.depth_profile, device.color_profile, device.depth_scale_m())
-        self._assembler = FrameAssembler(geometry, self.processing, rs.format.rgb8)
+        self._assembler = FrameAssembler(geometry, self.processing, rs.format.yuyv)
         self._device = device
         self._reset_clock()
         self._t0 = time.monotonic()
@@ -122,8 +132,8 @@ class SyntheticCamera(CameraSource):
         self._wait_out_faults(timeout_s)
         number = self._due_frame_number(timeout_s)
         color_bgr, depth_z16 = self.render(number, number / self.fps)
-        color_rgb, depth_z16 = self._checked(color_bgr, depth_z16)
-        self._device.inject(number, number * 1000.0 / self.fps, color_rgb, depth_z16)
+        color_yuyv, depth_z16 = self._checked(color_bgr, depth_z16)
+        self._device.inject(number, number * 1000.0 / self.fps, color_yuyv, depth_z16)
         frameset = self._device.collect(number, timeout_s)
         if frameset is None:
             raise CameraLost(self.description, timeout_s)
@@ -160,11 +170,11 @@ class SyntheticCamera(CameraSource):
         return number
 
     def _checked(self, color_bgr: np.ndarray, depth_z16: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Validate the render's images and convert colour to the rgb8 the stream carries."""
+        """Validate the render's images and convert colour to the yuyv the stream carries."""
         g = self._sensor_geometry
         _check_image("colour", color_bgr, (g.color_intrinsics.height, g.color_intrinsics.width, 3), np.uint8)
         _check_image("depth", depth_z16, (g.depth_intrinsics.height, g.depth_intrinsics.width), np.uint16)
-        return cv2.cvtColor(color_bgr, cv2.COLOR_BGR2RGB), np.ascontiguousarray(depth_z16)
+        return bgr_to_yuyv(color_bgr), np.ascontiguousarray(depth_z16)
 
 
 def _check_image(name: str, image, shape: tuple[int, ...], dtype: type) -> None:

@@ -4,10 +4,13 @@ Format 1: every channel JSON (jsonschema), images as base64. Format 2: the
 channels Foxglove has a schema for (images, transforms, the tracked line,
 events) in Foxglove's protobuf schemas, images as bytes; the project's own
 channels JSON as in format 1; and `/cell/chain`, which chains the protobuf
-records (they have no room for `seq` and `prev`). Format 2's colour is a PNG
-`foxglove.CompressedImage`; format 2 logs written before it carry a `bgr8`
-`foxglove.RawImage` there, which the reader still takes (`ALTERNATIVES`): the
-channel's schema says which, and either decodes to the same image.
+records (they have no room for `seq` and `prev`). Format 2's colour is the
+camera's YUYV bytes, a `yuyv` `foxglove.RawImage`, for a camera that delivers
+YUYV (a D435i, the synthetic one); a PNG `foxglove.CompressedImage` of the BGR
+image for one that delivered BGR (a recording of rgb8); format 2 logs written
+before PNG colour carry a `bgr8` `foxglove.RawImage`. The reader takes each
+(`ALTERNATIVES` holds the RawImage declaration): the channel's schema and the
+image's encoding say which.
 """
 
 from __future__ import annotations
@@ -160,8 +163,8 @@ CHANNELS_V2: tuple[ChannelSpec, ...] = tuple(
 
 #: Format version -> its channels by topic.
 FORMATS: dict[int, dict[str, ChannelSpec]] = {1: {s.topic: s for s in CHANNELS}, 2: {s.topic: s for s in CHANNELS_V2}}
-#: Format version -> topic -> what earlier writers of that format declared there, read as well:
-#: format 2's colour was a bgr8 RawImage (the camera's bytes) before it became a PNG.
+#: Format version -> topic -> the other declaration a format allows there, read as well: format 2's colour as a
+#: RawImage (the camera's yuyv bytes; bgr8 in logs written before PNG colour) instead of a PNG.
 ALTERNATIVES: dict[int, dict[str, ChannelSpec]] = {2: {COLOR: ChannelSpec(COLOR, "foxglove.RawImage", native=True)}}
 
 

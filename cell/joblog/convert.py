@@ -15,18 +15,22 @@ from cell.joblog.reader import LogReader
 from cell.joblog.writer import JobLogWriter
 
 
-def convert(source: str | Path, target: str | Path, log_format: int, *, compression: str = "zstd") -> JobLogWriter:
+def convert(source: str | Path, target: str | Path, log_format: int, *, compression: str = "zstd",
+            color_codec: str | None = None) -> JobLogWriter:
     """Write `source`'s records to the new file `target` in `log_format`; returns the closed writer (its `cpu_s`).
 
-    Raises LogReadError (or LogTamperedError) for a source that does not verify.
+    `color_codec` (format 2): the writer's; by default "yuyv" where the source's frames hold the camera's
+    YUYV bytes, else "png". Raises LogReadError (or LogTamperedError) for a source that does not verify.
     """
+    if color_codec is None:
+        color_codec = "yuyv" if _first_frame_has_yuyv(source) else "png"
     writer: JobLogWriter | None = None
     sealed = False
     for entry in LogReader(source):
         kind, value = entry.kind, entry.value
         if kind == "job":
             writer = JobLogWriter(target, value.job_path, value.text, compression=compression, min_free_bytes=0,
-                                  log_format=log_format)
+                                  log_format=log_format, color_codec=color_codec)
         elif writer is None or kind == "versions":
             continue  # the first record is the job's (the reader checks); the versions are the writer's own
         elif kind == "calibration":
@@ -50,3 +54,10 @@ def convert(source: str | Path, target: str | Path, log_format: int, *, compress
     if writer is not None and not sealed:
         writer.close()
     return writer
+
+
+def _first_frame_has_yuyv(source: str | Path) -> bool:
+    for entry in LogReader(source):
+        if entry.kind == "frame":
+            return entry.value.color_yuyv is not None
+    return False

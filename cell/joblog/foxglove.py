@@ -3,11 +3,13 @@
 Pure functions from the cell's values to `foxglove.messages` objects (the
 Foxglove SDK's own schema classes); `encoded(message)` gives the bytes and the
 schema (protobuf, Foxglove's official descriptors) that an MCAP channel or a
-Foxglove WebSocket channel declares. Images are lossless (bit-exact): colour as
-a PNG `CompressedImage` (fpng: about as fast as zstd-1 over the raw bytes, 6
-to 22 % fewer bytes, and Foxglove decodes it; bench/codecs.py), depth as `16UC1`
+Foxglove WebSocket channel declares. Images are lossless (bit-exact): a
+camera's YUYV colour as the `yuyv` `RawImage` of its bytes, BGR colour as a PNG
+`CompressedImage` (fpng: about as fast as zstd-1 over the raw BGR bytes, 6 to 22 %
+fewer bytes, and Foxglove decodes it; bench/codecs.py) or a `bgr8` `RawImage`
+(logs written before PNG colour, a live view of them), depth as `16UC1`
 little-endian `RawImage` (a 16-bit PNG is shown through the browser's 8-bit
-decoder), and `raw_image` for colour too (logs written before PNG colour).
+decoder).
 
 Frames: `base` (the robot's), `camera_color_optical_frame`,
 `camera_depth_optical_frame`. Times are nanoseconds since the epoch.
@@ -65,13 +67,14 @@ def timestamp(log_time_ns: int) -> Timestamp:
 
 
 def image_encoding(image: np.ndarray) -> tuple[str, int]:
-    """(Foxglove encoding, bytes per row): bgr8 for (H, W, 3) uint8, 16UC1 for (H, W) uint16."""
+    """(Foxglove encoding, bytes per row): bgr8 for (H, W, 3) uint8, yuyv for (H, W, 2) uint8 (Y0 U Y1 V, as a
+    D435i sends it), 16UC1 for (H, W) uint16."""
     image = np.asarray(image)
-    if image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3:
-        return "bgr8", image.shape[1] * 3
+    if image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] in (2, 3):
+        return ("bgr8", image.shape[1] * 3) if image.shape[2] == 3 else ("yuyv", image.shape[1] * 2)
     if image.dtype == np.uint16 and image.ndim == 2:
         return "16UC1", image.shape[1] * 2
-    raise ValueError(f"an image must be (H, W, 3) uint8 or (H, W) uint16, got {image.shape} {image.dtype}")
+    raise ValueError(f"an image must be (H, W, 3) or (H, W, 2) uint8 or (H, W) uint16, got {image.shape} {image.dtype}")
 
 
 def raw_image(log_time_ns: int, frame_id: str, image: np.ndarray) -> RawImage:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cell.camera.yuyv import yuyv_to_bgr
 from cell.joblog import channels as ch
 from cell.joblog.chain import GENESIS
 from cell.joblog.content import Truth
@@ -163,7 +164,10 @@ class LogReader:
         key = "color_bgr" if raw.topic == ch.COLOR else "depth_z16"
         if parts is None or key in parts:
             raise ContentError(f"an image for frame {index}, which has no metadata before it or has this image already")
-        parts[key] = decode_image(raw.topic, record.fields if record.chained else record.message)
+        image = decode_image(raw.topic, record.fields if record.chained else record.message)
+        if image.ndim == 3 and image.shape[2] == 2:  # the camera's YUYV: the BGR image is librealsense's of it
+            parts["color_yuyv"], image = image, yuyv_to_bgr(image)
+        parts[key] = image
         if "color_bgr" in parts and "depth_z16" in parts:
             del pending[index]
             return Entry("frame", Frame(**parts), raw.index, raw.log_time_ns)

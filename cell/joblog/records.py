@@ -23,6 +23,7 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
+from cell.camera.yuyv import yuyv_size_problem
 from cell.joblog import channels as ch
 from cell.joblog import foxglove
 from cell.joblog.codec import Fields
@@ -32,7 +33,10 @@ from cell.joblog.errors import ContentError, UnsupportedFormat
 
 #: Largest image side a record may claim (the D435 streams at most 1920x1080).
 MAX_IMAGE_SIDE_PX = 8192
-_IMAGE_ENCODINGS = {ch.COLOR: ("bgr8", np.uint8, 3), ch.DEPTH: ("16UC1", np.dtype("<u2"), 1)}
+#: topic -> encoding -> (dtype, channels) of the raw images it may hold: colour the BGR image (format 1, format 2
+#: before PNG colour) or the camera's YUYV bytes (format 2), depth z16 little-endian
+_IMAGE_ENCODINGS = {ch.COLOR: {"bgr8": (np.uint8, 3), "yuyv": (np.uint8, 2)},
+                    ch.DEPTH: {"16UC1": (np.dtype("<u2"), 1)}}
 
 
 @dataclass(frozen=True)
@@ -138,7 +142,7 @@ def decode_png_color(message: CompressedImage) -> np.ndarray:
 
 
 def decode_image(topic: str, fields: Fields | RawImage | CompressedImage) -> np.ndarray:
-    """A /camera/color (H, W, 3) uint8 or /camera/depth (H, W) uint16 image, writable.
+    """A /camera/color (H, W, 3) uint8 BGR or (H, W, 2) uint8 YUYV, or /camera/depth (H, W) uint16 image, writable.
 
     `fields`: format 1's JSON (data in base64), format 2's protobuf RawImage (data as
     bytes) or, for colour, its CompressedImage (a PNG).
@@ -147,16 +151,20 @@ def decode_image(topic: str, fields: Fields | RawImage | CompressedImage) -> np.
         if topic != ch.COLOR:
             raise ContentError(f"a compressed image on {topic}, which holds raw images only")
         return decode_png_color(fields)
-    encoding, dtype, channels = _IMAGE_ENCODINGS[topic]
+    encodings = _IMAGE_ENCODINGS[topic]
     if isinstance(fields, RawImage):
         got, width, height, got_step, raw = fields.encoding, fields.width, fields.height, fields.step, fields.data
     else:
         got, width, height = fields.str("encoding"), fields.int("width", minimum=1), fields.int("height", minimum=1)
         got_step, raw = fields.int("step"), None
-    if got != encoding:
-        raise ContentError(f"payload.encoding: expected {encoding!r} on {topic}")
+    if got not in encodings or (got == "yuyv" and raw is None):  # format 1 never held YUYV
+        raise ContentError(f"payload.encoding: {got[:20]!r}, expected one of {sorted(encodings)} on {topic}")
+    encoding, (dtype, channels) = got, encodings[got]
     if not (1 <= width <= MAX_IMAGE_SIDE_PX and 1 <= height <= MAX_IMAGE_SIDE_PX):
         raise ContentError(f"payload: a {width}x{height} image is not one a camera streams")
+    problem = yuyv_size_problem(width, height) if encoding == "yuyv" else None
+    if problem:
+        raise ContentError(f"payload: {problem}")
     step = width * channels * np.dtype(dtype).itemsize
     if got_step != step:
         raise ContentError(f"payload.step: expected {step} bytes per row for {width} px of {encoding}")
@@ -167,7 +175,7 @@ def decode_image(topic: str, fields: Fields | RawImage | CompressedImage) -> np.
             raise ContentError("payload.data: not valid base64") from None
     if len(raw) != step * height:
         raise ContentError(f"payload.data: {len(raw)} bytes, a {width}x{height} {encoding} image has {step * height}")
-    shape = (height, width, 3) if channels == 3 else (height, width)
+    shape = (height, width, channels) if channels > 1 else (height, width)
     return np.frombuffer(bytearray(raw), dtype=dtype).reshape(shape)
 
 

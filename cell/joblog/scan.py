@@ -92,7 +92,7 @@ class RawMessage:
     publish_time_ns: int
     payload: bytes
     offset: int  # byte offset of the record, or of the chunk that holds it
-    schema_name: str = ""  # its channel's schema (format 2's colour: CompressedImage, or RawImage in older logs)
+    schema_name: str = ""  # its channel's schema (format 2's colour: a RawImage, or a PNG CompressedImage)
 
 
 @dataclass(frozen=True)

@@ -5,15 +5,16 @@ The caller's thread only checks the values, copies the two images (0.15 to
 may reuse its buffers and a tracker may paint on its input, and the log must
 hold what was delivered) and queues them with the
 time they were written; a background thread builds the JSON and Foxglove
-messages, encodes the colour image as PNG, serializes, extends the hash chain,
+messages, encodes a BGR colour image as PNG, serializes, extends the hash chain,
 compresses and writes. That thread is the only one that touches the MCAP
 writer and the file, so records keep the order in which they were submitted.
 The other values (shapes, gripper replies, frame metadata) are read there too:
 they must not change once handed over (the tracker makes a new shape each
-frame). In format 2 (the default) the heavy work, the PNG (fpng), sha256,
-CRC-32 (ISA-L) and zstd level 1 over the rest of each frame, runs in native
-code that releases the GIL, so the control loop's thread keeps running
-meanwhile; format 1 (base64 inside JSON, zstd level 3) is kept for comparison
+frame). In format 2 (the default) a camera's YUYV colour is logged as those
+bytes, a `yuyv` RawImage in the frame's zstd-1 chunk beside the depth (a third
+fewer bytes than the BGR image's PNG, and no encoding but zstd's); BGR colour
+(a recording of rgb8) as a PNG (fpng). sha256, CRC-32 (ISA-L) and zstd release
+the GIL, so the control loop's thread keeps running meanwhile; format 1 (base64 inside JSON, zstd level 3) is kept for comparison
 and for tests of the reader's format 1 path.
 
 Crash tolerance: `flush()` closes the current MCAP chunk (one chunk per frame)
@@ -34,7 +35,6 @@ import queue
 import shutil
 import threading
 import time
-from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -96,9 +96,10 @@ class _End:
 FORMATS = tuple(ch.FORMATS)
 #: zstd level of format 2's chunks: level 3 costs 3x the CPU for 6 % fewer bytes (bench/codecs.py)
 ZSTD_LEVEL = 1
-#: format 2's colour: "png" (foxglove.CompressedImage, lossless) or "raw" (bgr8 RawImage, as format 2 logs
-#: were written before PNG colour; the reader takes both)
-COLOR_CODECS = ("png", "raw")
+#: format 2's colour: "yuyv" (the camera's YUYV bytes, a RawImage), "png" (the BGR image as a
+#: foxglove.CompressedImage, lossless) or "raw" (a bgr8 RawImage, as format 2 logs were written before PNG
+#: colour); the reader takes all three
+COLOR_CODECS = ("yuyv", "png", "raw")
 
 
 def library(log_format: int = ch.FORMAT_VERSION) -> str:
@@ -112,7 +113,7 @@ LIBRARY = library(1)
 def register_channels(mcap_writer, log_format: int = 1, raw_color: bool = False) -> dict[str, int]:
     """Declare every channel of the format on a started MCAP writer; returns topic -> channel id.
 
-    `raw_color`: format 2's colour as the bgr8 RawImage it was before PNG colour.
+    `raw_color`: format 2's colour as a RawImage (yuyv, or bgr8 as before PNG colour), not a PNG.
     """
     schema_ids: dict[tuple[str, bytes], int] = {}
     ids = {}
@@ -156,9 +157,11 @@ class JobLogWriter:
 
     `compression`: "zstd" (default) compresses each frame's chunk losslessly;
     "none" writes records unchunked. `log_format`: 2 (default: Foxglove's protobuf
-    messages, colour a PNG CompressedImage, depth a RawImage; docs/log-format.md) or 1
-    (images as base64 in JSON). `color_codec` (format 2): "png" (default) or "raw"
-    (bgr8 RawImage). `cpu_s` is the CPU time the writer's thread has spent so far.
+    messages, depth a RawImage; docs/log-format.md) or 1 (images as base64 in JSON).
+    `color_codec` (format 2): "png" (default: the BGR image, a PNG CompressedImage),
+    "yuyv" (the camera's YUYV bytes, `Frame.color_yuyv`, a RawImage: for a camera whose
+    `delivers_yuyv`) or "raw" (bgr8 RawImage). `cpu_s` is the CPU time the writer's
+    thread has spent so far.
     """
 
     def __init__(self, path: str | Path, job_path: str | Path, job_text: str, *,
@@ -192,7 +195,7 @@ class JobLogWriter:
             else:
                 self._mcap = ChunkWriter(self._file, library(log_format), zstd_level=ZSTD_LEVEL,
                                          chunked=compression == "zstd")
-            self._channel_ids = register_channels(self._mcap, log_format, raw_color=self.color_codec == "raw")
+            self._channel_ids = register_channels(self._mcap, log_format, raw_color=self.color_codec != "png")
         except OSError as exc:
             self._file.close()
             raise LogWriteError(self.path, exc.strerror or str(exc)) from None
@@ -287,17 +290,21 @@ class JobLogWriter:
         if np.isfinite(cam_to_base).all():  # a transform with NaN means nothing to Foxglove (and is not JSON)
             self._transform(now, foxglove.BASE_FRAME, foxglove.COLOR_FRAME, cam_to_base[:3, :3], cam_to_base[:3, 3])
 
-    def write_frame(self, frame: Frame) -> Future | None:
-        """The frame's metadata and both images, lossless (format 2: colour PNG, depth 16UC1; format 1: raw).
+    def write_frame(self, frame: Frame) -> None:
+        """The frame's metadata and both images, lossless (format 2: colour YUYV or PNG, depth 16UC1; format 1:
+        raw BGR and depth).
 
         The images are copied (the caller may reuse or paint on them once this
-        returns); they are encoded on the writer's thread. Returns, for a PNG colour log, a Future of the PNG bytes the log holds
-        (a live view sends the same bytes instead of encoding again), else None.
+        returns); they are encoded on the writer's thread.
         """
-        color = np.asarray(frame.color_bgr)
+        color = np.asarray(frame.color_bgr if self.color_codec != "yuyv" else frame.color_yuyv)
         depth = np.asarray(frame.depth_z16)
-        if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != 3 or color.size == 0:
-            raise ValueError(f"frame {frame.index}: color_bgr must be a non-empty (H, W, 3) uint8 image, "
+        if self.color_codec == "yuyv" and frame.color_yuyv is None:
+            raise ValueError(f"frame {frame.index}: a log of the camera's YUYV colour needs the frame's color_yuyv "
+                             f"(this frame's camera delivered BGR)")
+        channels = 2 if self.color_codec == "yuyv" else 3
+        if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != channels or color.size == 0:
+            raise ValueError(f"frame {frame.index}: the colour must be a non-empty (H, W, {channels}) uint8 image, "
                              f"got {color.shape} {color.dtype}")
         if depth.dtype != np.uint16 or depth.ndim != 2:
             raise ValueError(f"frame {frame.index}: depth_z16 must be (h, w) uint16, got {depth.shape} {depth.dtype}")
@@ -311,11 +318,11 @@ class JobLogWriter:
             self._transform(now, foxglove.COLOR_FRAME, foxglove.DEPTH_FRAME, rotation, translation)
             self._depth_to_color = key
         depth_frame = foxglove.COLOR_FRAME if frame.depth_aligned else foxglove.DEPTH_FRAME
-        index, png = int(frame.index), None
+        index = int(frame.index)
         raw_images = [(ch.DEPTH, depth_frame, depth)]
         if self.color_codec == "png":
-            png = Future()
-            self._later(ch.COLOR, now, lambda: _png_message(now, color, png), compressed=True)
+            self._later(ch.COLOR, now, lambda: foxglove.png_image(now, foxglove.COLOR_FRAME, foxglove.png_bgr8(color)),
+                        compressed=True)
         else:
             raw_images.insert(0, (ch.COLOR, foxglove.COLOR_FRAME, color))
         for topic, frame_id, image in raw_images:
@@ -326,7 +333,6 @@ class JobLogWriter:
             else:
                 self._later(topic, now, lambda f=frame_id, i=image: foxglove.raw_image(now, f, i))
         self._last_frame_index = index
-        return png
 
     def write_gripper(self, reply: GripperReply, frame_index: int | None = None) -> None:
         """A GRIPPERS reply; it belongs to `frame_index`, by default the last frame written."""
@@ -503,13 +509,3 @@ def _built(record: _Record) -> _Record:
         return _Record(record.channel_id, record.topic, record.log_time_ns, _json(value[0]), data=value[1])
     return _Record(record.channel_id, record.topic, record.log_time_ns, message=value, compressed=record.compressed)
 
-
-def _png_message(log_time_ns: int, color_bgr: np.ndarray, result: Future):
-    """Format 2's colour record: the PNG, also handed to whoever waits on `result` (the live view)."""
-    try:
-        png = foxglove.png_bgr8(color_bgr)
-    except Exception as exc:
-        result.set_exception(exc)
-        raise
-    result.set_result(png)
-    return foxglove.png_image(log_time_ns, foxglove.COLOR_FRAME, png)

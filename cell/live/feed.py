@@ -8,9 +8,9 @@ which sends them to each subscribed viewer from its own threads, with a bounded 
 per viewer. Nothing is built for a channel no viewer subscribes to.
 
 Images (colour, depth, kept mask) go out at most `image_hz` times a second: the rest of a
-frame (line, transforms, grippers, cloud, tube) goes out every frame. Colour goes out as the
-log holds it, a PNG `CompressedImage`: the very bytes the log writer encoded when the loop
-hands them over (`color_png`), encoded here only when there are none (a replay).
+frame (line, transforms, grippers, cloud, tube) goes out every frame. Colour goes out as a
+`RawImage` of the camera's own bytes, the YUYV the log holds (a frame from a camera that
+delivered BGR, or from a log of one: bgr8), so nothing is encoded for a viewer.
 """
 
 from __future__ import annotations
@@ -18,12 +18,11 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
-from foxglove.messages import CompressedImage, FrameTransform, Log, RawImage, SceneUpdate
+from foxglove.messages import FrameTransform, Log, RawImage, SceneUpdate
 
 from cell.joblog import channels as ch
 from cell.joblog import foxglove as fx
@@ -37,14 +36,13 @@ from cell.values import Calibration, Frame, GripperReply, Shape
 DEFAULT_QUEUE = 512
 #: The base -> camera transform is sent again this often, for a viewer that joins late.
 TF_PERIOD_S = 1.0
-#: How long the live thread waits for the log writer's PNG of a frame (it encodes it within a frame or two).
-PNG_WAIT_S = 2.0
 
 COLOR, DEPTH, TF, SHAPE_LINE, EVENTS = ch.COLOR, ch.DEPTH, ch.TF, ch.SHAPE_LINE, ch.EVENTS
 #: the supervisor's state changes as Log lines (the log keeps them in its own cell.Transition schema)
 STATE = "/live/state"
-#: (topic, message type) of every channel a live view serves; the log's first, same topics and schemas
-CHANNELS = ((COLOR, CompressedImage), (DEPTH, RawImage), (TF, FrameTransform), (SHAPE_LINE, SceneUpdate), (EVENTS, Log),
+#: (topic, message type) of every channel a live view serves; the log's first, same topics and schemas as a log
+#: of a YUYV camera's
+CHANNELS = ((COLOR, RawImage), (DEPTH, RawImage), (TF, FrameTransform), (SHAPE_LINE, SceneUpdate), (EVENTS, Log),
             (STATE, Log)) + extras.CHANNELS
 
 
@@ -108,11 +106,8 @@ class LiveFeed:
             self._camera_tf = (fx.BASE_FRAME, fx.COLOR_FRAME, cam_to_base[:3, :3].copy(), cam_to_base[:3, 3].copy())
             self._offer("transforms", None, log_time_ns)
 
-    def frame(self, frame: Frame, log_time_ns: int | None = None, color_png: Future | None = None) -> None:
-        """A camera frame: its images are sent if one is due (image_hz).
-
-        `color_png`: the log writer's PNG of its colour image (`JobLogWriter.write_frame`), sent as it is.
-        """
+    def frame(self, frame: Frame, log_time_ns: int | None = None) -> None:
+        """A camera frame: its images are sent if one is due (image_hz)."""
         self._frame_time = (frame.index, log_time_ns)
         now = self._monotonic()
         if now >= self._next_image_s:
@@ -121,7 +116,7 @@ class LiveFeed:
             self._next_image_s = (now if late else self._next_image_s) + self.image_period_s
             self._image_frame = frame.index
             self.counts.images_sent += 1
-            self._offer("frame", (frame, color_png), log_time_ns)
+            self._offer("frame", frame, log_time_ns)
         else:
             self._image_frame = None
             self.counts.images_skipped += 1
@@ -191,12 +186,11 @@ class LiveFeed:
                 parent, child, rotation, translation = known[:4]
                 self._send(TF, lambda: fx.frame_transform(t, parent, child, rotation, translation), t)
 
-    def _send_frame(self, t: int, value: tuple[Frame, Future | None]) -> None:
-        frame, color_png = value
+    def _send_frame(self, t: int, frame: Frame) -> None:
         self._send_extrinsics(t, frame)
         depth_frame = fx.COLOR_FRAME if frame.depth_aligned else fx.DEPTH_FRAME
-        png = (lambda: color_png.result(PNG_WAIT_S)) if color_png is not None else (lambda: fx.png_bgr8(frame.color_bgr))
-        self._send(COLOR, lambda: fx.png_image(t, fx.COLOR_FRAME, png()), t)
+        color = frame.color_yuyv if frame.color_yuyv is not None else frame.color_bgr
+        self._send(COLOR, lambda: fx.raw_image(t, fx.COLOR_FRAME, color), t)
         self._send(DEPTH, lambda: fx.raw_image(t, depth_frame, frame.depth_z16), t)
 
     def _send_grippers(self, t: int, reply: GripperReply) -> None:

@@ -20,10 +20,9 @@ class TeeLog:
         self._log.write_calibration(calibration)
         self.feed.calibration(calibration)
 
-    def write_frame(self, frame):
-        color_png = self._log.write_frame(frame)  # the log's own PNG, so the live view sends the same bytes
-        self.feed.frame(frame, color_png=color_png)
-        return color_png
+    def write_frame(self, frame) -> None:
+        self._log.write_frame(frame)
+        self.feed.frame(frame)
 
     def write_gripper(self, reply, *args, **kwargs) -> None:
         self._log.write_gripper(reply, *args, **kwargs)

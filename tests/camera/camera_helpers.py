@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from cell.camera import CameraGeometry, SyntheticCamera
+from cell.camera.yuyv import bgr_to_yuyv, yuyv_to_bgr
 from cell.values import Extrinsics, Intrinsics
 
 FPS = 30
@@ -53,6 +54,12 @@ class RandomScene:
     def __call__(self, frame_number: int, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         self.calls.append((frame_number, t_s))
         return self.images(frame_number)
+
+
+def assert_delivered(frame, color_bgr: np.ndarray) -> None:
+    """`frame` holds the synthetic imager's YUYV of the rendered `color_bgr`, and librealsense's BGR of that."""
+    np.testing.assert_array_equal(frame.color_yuyv, bgr_to_yuyv(color_bgr))
+    np.testing.assert_array_equal(frame.color_bgr, yuyv_to_bgr(frame.color_yuyv))
 
 
 def synthetic(geometry: CameraGeometry, render, **options) -> SyntheticCamera:
@@ -102,5 +109,7 @@ def assert_same_frames(got, expected) -> None:
         assert abs(a.timestamp_ms - b.timestamp_ms) < 1e-3
         assert_frame_geometry(a, CameraGeometry(b.color_intrinsics, b.depth_intrinsics, b.depth_to_color,
                                                 b.depth_scale_m), RECORDED_EXTRINSICS_ATOL)
+        assert a.color_yuyv is not None and b.color_yuyv is not None  # the imager's bytes, recorded as they came
+        np.testing.assert_array_equal(a.color_yuyv, b.color_yuyv)
         np.testing.assert_array_equal(a.color_bgr, b.color_bgr)
         np.testing.assert_array_equal(a.depth_z16, b.depth_z16)

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pyrealsense2 as rs
-from camera_helpers import synthetic
+from camera_helpers import assert_delivered, synthetic
 
 from cell.camera import CameraGeometry
 from cell.camera.geometry import extrinsics_to_rs, intrinsics_to_rs
@@ -20,7 +20,7 @@ def test_aligned_frames_carry_the_colour_geometry(small_geometry, scene):
     assert frame.depth_intrinsics == frame.color_intrinsics == small_geometry.color_intrinsics
     np.testing.assert_array_equal(frame.depth_to_color.rotation, np.eye(3))
     np.testing.assert_array_equal(frame.depth_to_color.translation_m, np.zeros(3))
-    np.testing.assert_array_equal(frame.color_bgr, scene.images(0)[0])  # colour is untouched
+    assert_delivered(frame, scene.images(0)[0])  # colour is untouched by the depth blocks
 
 
 def test_a_hole_is_filled_from_its_left_neighbour_before_align():

@@ -2,10 +2,14 @@
 
 import time
 
+import cv2
+import numpy as np
+import pyrealsense2 as rs
 import pytest
-from camera_helpers import RECORDED_EXTRINSICS_ATOL, assert_frame_geometry, assert_same_frames, synthetic
+from camera_helpers import FPS, RECORDED_EXTRINSICS_ATOL, assert_frame_geometry, assert_same_frames, synthetic
 
 from cell.camera import CameraError, RecordingCamera, RecordingEnded, RecordingError
+from cell.camera.software_device import SoftwareRgbd
 
 
 def record(geometry, scene, path, count, processing="raw", compressed=True):
@@ -57,12 +61,15 @@ def test_a_slow_consumer_still_gets_every_frame(small_geometry, scene, tmp_path)
     assert_same_frames(play(path, pause_s=0.06), live)
 
 
-def test_geometry_is_read_from_the_recording(small_geometry, scene, tmp_path):
+def test_geometry_and_colour_format_are_read_from_the_recording(small_geometry, scene, tmp_path):
     path = tmp_path / "run.db3"
     record(small_geometry, scene, path, 1)
     camera = RecordingCamera(path)
-    with pytest.raises(CameraError, match="known once the camera has started"):
-        camera.color_intrinsics
+    for unknown in ("color_intrinsics", "delivers_yuyv"):
+        with pytest.raises(CameraError, match="known once the camera has started"):
+            getattr(camera, unknown)
+    camera.probe()  # what `cell run` does before it opens the log, which is set up for the colour it will hold
+    assert camera.delivers_yuyv is True
     with camera:
         assert_frame_geometry(camera, small_geometry, RECORDED_EXTRINSICS_ATOL)
         assert "run.db3" in camera.description and "synthetic" in camera.description
@@ -112,3 +119,25 @@ def test_a_frame_late_on_a_busy_machine_is_waited_for_not_taken_for_a_lost_camer
             while True:
                 played.append(camera.next_frame(timeout_s=1e-4))
     assert_same_frames(played, live)
+
+
+def test_a_recording_of_rgb8_colour_plays_back_as_bgr_without_yuyv(small_geometry, scene, tmp_path):
+    # what a camera asked for rgb8 records (librealsense's conversion of the imager's YUYV): BGR frames only, and
+    # the camera says so before the first frame, for the log to hold a PNG of them
+    path = tmp_path / "rgb8.db3"
+    device = SoftwareRgbd(small_geometry, FPS, "REC-RGB8", record_to=path, color_format=rs.format.rgb8)
+    for number in range(4):
+        color_bgr, depth_z16 = scene.images(number)
+        device.inject(number, number * 1000.0 / FPS, cv2.cvtColor(color_bgr, cv2.COLOR_BGR2RGB), depth_z16)
+        assert device.collect(number, timeout_s=2.0) is not None
+    device.close()
+    camera = RecordingCamera(path)
+    camera.probe()
+    assert camera.delivers_yuyv is False
+    played = play(path)
+    assert [f.index for f in played] == list(range(4))
+    for number, frame in enumerate(played):
+        assert frame.color_yuyv is None
+        np.testing.assert_array_equal(frame.color_bgr, scene.images(number)[0])
+        np.testing.assert_array_equal(frame.depth_z16, scene.images(number)[1])
+

@@ -1,11 +1,13 @@
-"""The synthetic D435i delivers exactly what its renderer drew, through a librealsense software device."""
+"""The synthetic D435i delivers exactly what its renderer drew (colour as an imager's YUYV of it), through a
+librealsense software device."""
 
 import threading
 import time
 
 import numpy as np
 import pytest
-from camera_helpers import FPS, assert_frame_geometry, os_thread_count, settled_thread_count, synthetic
+from camera_helpers import (FPS, assert_delivered, assert_frame_geometry, os_thread_count, settled_thread_count,
+                            synthetic)
 
 from cell.camera import CameraError, CameraLost, Faults, RecordingCamera
 
@@ -24,7 +26,7 @@ def test_raw_frames_are_the_rendered_pixels_bit_for_bit(small_geometry, scene):
         assert frame.timestamp_ms == pytest.approx(n * 1000 / FPS, abs=1e-9)
         assert not frame.depth_aligned
         assert frame.color_bgr.shape == (60, 80, 3) and frame.depth_z16.shape == (48, 64)
-        np.testing.assert_array_equal(frame.color_bgr, color_bgr)
+        assert_delivered(frame, color_bgr)
         np.testing.assert_array_equal(frame.depth_z16, depth_z16)
     assert camera.frames_dropped == 0
 
@@ -48,7 +50,7 @@ def test_frames_own_their_pixels_even_when_the_renderer_reuses_its_buffers(small
         frames = take(camera, 4)
     color_buffer[...], depth_buffer[...] = 0, 0
     for n, frame in enumerate(frames):
-        np.testing.assert_array_equal(frame.color_bgr, scene.images(n)[0])
+        assert_delivered(frame, scene.images(n)[0])
         np.testing.assert_array_equal(frame.depth_z16, scene.images(n)[1])
 
 
@@ -89,7 +91,7 @@ def test_a_stall_longer_than_the_timeout_is_lost_then_streaming_resumes(small_ge
         frame = camera.next_frame(timeout_s=1.0)
         assert time.monotonic() - started >= 0.3
         assert frame.index == 2
-        np.testing.assert_array_equal(frame.color_bgr, scene.images(2)[0])
+        assert_delivered(frame, scene.images(2)[0])
 
 
 def test_realtime_paces_to_the_frame_rate(small_geometry, scene):
@@ -114,7 +116,7 @@ def test_realtime_drops_the_frames_a_slow_consumer_misses(small_geometry, scene)
     assert all(later - earlier >= 4 for earlier, later in zip(numbers, numbers[1:]))
     assert camera.frames_dropped == sum(later - earlier - 1 for earlier, later in zip(numbers, numbers[1:]))
     for number, frame in zip(numbers, frames):  # the frame delivered is the one captured at its time
-        np.testing.assert_array_equal(frame.color_bgr, scene.images(number)[0])
+        assert_delivered(frame, scene.images(number)[0])
 
 
 def test_lifecycle_errors_are_named_and_stop_is_idempotent(small_geometry, scene):

@@ -3,8 +3,9 @@
 The schemas are those of the npm package @foxglove/schemas 2.1.0 (tests/data/foxglove_schemas,
 MIT). Format 2's protobuf messages are read as Foxglove reads them: decoded with the schema the file
 stores, then mapped to Foxglove's JSON form (times as {sec, nsec}, bytes as base64, enums as
-numbers, every field present); the colour, a PNG CompressedImage, is also decoded by libpng. Format 1's JSON messages (the same job converted) are checked as
-they are.
+numbers, every field present). The colour, the camera's YUYV as a RawImage, holds the byte order the
+schema documents for `yuyv`; the same job with PNG colour (a BGR camera's) is decoded by libpng too.
+Format 1's JSON messages (the same job converted) are checked as they are.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from google.protobuf.descriptor import FieldDescriptor
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
+from cell.camera.yuyv import yuyv_to_bgr
 from cell.cli import main
 from cell.joblog import channels as ch
 from cell.joblog import read_log
@@ -28,10 +30,10 @@ from cell.joblog.convert import convert
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMAS = ROOT / "tests" / "data" / "foxglove_schemas"
-#: format 1's Foxglove channels and their schemas; format 2's colour is a PNG CompressedImage
+#: the Foxglove channels and their schemas (format 1, and format 2 of a YUYV camera); PNG colour: CompressedImage
 FOXGLOVE_TOPICS = {ch.TF: "FrameTransform", ch.COLOR: "RawImage", ch.DEPTH: "RawImage",
                    ch.SHAPE_LINE: "SceneUpdate", ch.EVENTS: "Log"}
-FOXGLOVE_TOPICS_V2 = {**FOXGLOVE_TOPICS, ch.COLOR: "CompressedImage"}
+FOXGLOVE_TOPICS_PNG = {**FOXGLOVE_TOPICS, ch.COLOR: "CompressedImage"}
 #: the formats Foxglove's Image panel decodes from a CompressedImage (its schema's description)
 FOXGLOVE_IMAGE_FORMATS = ("jpeg", "png", "webp", "avif")
 _TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
@@ -66,24 +68,46 @@ def run_log(tmp_path_factory) -> Path:
     return log
 
 
-def test_every_foxglove_message_of_a_format_2_log_validates(run_log: Path) -> None:
-    checks = validators(FOXGLOVE_TOPICS_V2)
-    seen: dict[str, int] = {}
-    with open(run_log, "rb") as stream:
+@pytest.fixture(scope="module")
+def png_log(run_log: Path, tmp_path_factory) -> Path:
+    """The same job as a camera that delivered BGR would have logged it: PNG colour."""
+    path = tmp_path_factory.mktemp("png") / "png.mcap"
+    convert(run_log, path, log_format=2, color_codec="png")
+    return path
+
+
+def _validated(log: Path, topics: dict[str, str]) -> dict[str, list]:
+    """Every message of the Foxglove channels, each checked against its official schema, by topic."""
+    checks = validators(topics)
+    seen: dict[str, list] = {}
+    with open(log, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for schema, channel, _, message in reader.iter_decoded_messages(topics=list(FOXGLOVE_TOPICS_V2)):
-            assert schema.name == f"foxglove.{FOXGLOVE_TOPICS_V2[channel.topic]}"
+        for schema, channel, _, message in reader.iter_decoded_messages(topics=list(topics)):
+            assert schema.name == f"foxglove.{topics[channel.topic]}"
             errors = [e.message for e in checks[channel.topic].iter_errors(foxglove_json(message))]
             assert not errors, (channel.topic, errors[:3])
-            if channel.topic == ch.COLOR:
-                assert message.format == "png" and message.format in FOXGLOVE_IMAGE_FORMATS
-            seen[channel.topic] = seen.get(channel.topic, 0) + 1
-    frames = len(read_log(run_log).frames)
-    assert frames >= 5 and seen[ch.COLOR] == seen[ch.DEPTH] == seen[ch.SHAPE_LINE] == frames
-    assert seen[ch.TF] >= 2 and seen[ch.EVENTS] >= 2
+            seen.setdefault(channel.topic, []).append(message)
+    frames = len(read_log(log).frames)
+    assert frames >= 5 and len(seen[ch.COLOR]) == len(seen[ch.DEPTH]) == len(seen[ch.SHAPE_LINE]) == frames
+    assert len(seen[ch.TF]) >= 2 and len(seen[ch.EVENTS]) >= 2
+    return seen
 
 
-def test_the_line_and_images_foxglove_shows_are_the_logged_values(run_log: Path) -> None:
+def test_every_foxglove_message_of_a_format_2_log_validates(run_log: Path) -> None:
+    colors = _validated(run_log, FOXGLOVE_TOPICS)[ch.COLOR]
+    # the schema's own account of the encoding: YUYV's pixel pairs are [Y1, U, Y2, V], 2 bytes a pixel
+    documented = json.loads((SCHEMAS / "RawImage.json").read_text())["properties"]["data"]["description"]
+    assert "`yuyv`:" in documented and "encoded as [Y1, U, Y2, V]" in documented.split("`yuyv`:")[1].split("- `")[0]
+    for image in colors:
+        assert image.encoding == "yuyv" and image.step == 2 * image.width and len(image.data) == image.step * image.height
+
+
+def test_every_foxglove_message_of_a_png_colour_log_validates(png_log: Path) -> None:
+    for image in _validated(png_log, FOXGLOVE_TOPICS_PNG)[ch.COLOR]:
+        assert image.format == "png" and image.format in FOXGLOVE_IMAGE_FORMATS
+
+
+def test_the_line_and_images_foxglove_shows_are_the_logged_values(run_log: Path, png_log: Path) -> None:
     contents = read_log(run_log)
     with open(run_log, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -91,7 +115,13 @@ def test_the_line_and_images_foxglove_shows_are_the_logged_values(run_log: Path)
     images = [m for t, m in decoded if t == ch.COLOR]
     lines = [m for t, m in decoded if t == ch.SHAPE_LINE]
     assert len(images) == len(contents.frames) >= 5
-    for frame, image in zip(contents.frames, images):  # the PNG as a standard decoder (libpng) reads it
+    for frame, image in zip(contents.frames, images):  # the camera's bytes; the tracker's BGR is librealsense's of them
+        assert image.data == frame.color_yuyv.tobytes()
+        assert yuyv_to_bgr(frame.color_yuyv).tobytes() == frame.color_bgr.tobytes()
+    with open(png_log, "rb") as stream:
+        pngs = [m for _, _, _, m in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+            topics=[ch.COLOR])]
+    for frame, image in zip(contents.frames, pngs):  # the PNG as a standard decoder (libpng) reads it
         decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
         assert decoded.shape == frame.color_bgr.shape and decoded.tobytes() == frame.color_bgr.tobytes()
     for index, line in zip(sorted(contents.shapes), lines):

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
 
+from cell.camera.yuyv import yuyv_to_bgr
 from cell.joblog.scan import RawMessage, Scan
 from cell.joblog.verify import log_format as format_of
 from cell.joblog.writer import JobLogWriter, library, register_channels
@@ -20,13 +21,17 @@ COLOR_INTRINSICS = Intrinsics(64, 48, 31.7, 23.9, 61.25, 61.5, "inverse_brown_co
 DEPTH_INTRINSICS = Intrinsics(64, 48, 32.1, 24.2, 58.0, 58.0, "brown_conrady", (0.0,) * 5)
 
 
-def make_frame(index: int, height: int = 48, width: int = 64) -> Frame:
+def make_frame(index: int, height: int = 48, width: int = 64, yuyv: bool = False) -> Frame:
+    """A frame of noise; `yuyv`: its colour the YUYV bytes a D435i sends and librealsense's BGR of them."""
     rng = np.random.default_rng(index)
     rotation = np.array([[0.9999, -0.0102, 0.0031], [0.0102, 0.9999, 0.0007], [-0.0031, -0.0007, 0.99999]])
+    color_bgr = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    color_yuyv = rng.integers(0, 256, (height, width, 2), dtype=np.uint8) if yuyv else None
     return Frame(
         index=index,
         timestamp_ms=1000.0 + index * 33.333333333333336,
-        color_bgr=rng.integers(0, 256, (height, width, 3), dtype=np.uint8),
+        color_bgr=yuyv_to_bgr(color_yuyv) if yuyv else color_bgr,
+        color_yuyv=color_yuyv,
         depth_z16=rng.integers(0, 65536, (height, width), dtype=np.uint16),
         depth_scale_m=0.0010000000474974513,
         color_intrinsics=COLOR_INTRINSICS,
@@ -92,7 +97,7 @@ class Written:
 #: Both formats the reader reads; tests of the reader and the audit run on each.
 FORMATS = (1, 2)
 #: (log format, format 2's colour codec) of every kind of log the reader takes
-VARIANTS = ((1, "raw"), (2, "png"), (2, "raw"))
+VARIANTS = ((1, "raw"), (2, "yuyv"), (2, "png"), (2, "raw"))
 
 
 def write_log(path: Path, frames: int = 4, compression: str = "zstd", seal: bool = True,
@@ -100,7 +105,7 @@ def write_log(path: Path, frames: int = 4, compression: str = "zstd", seal: bool
               job_text: str = JOB_TEXT, log_format: int = 2, color_codec: str = "png") -> Written:
     """A job log as the supervisor writes one: calibration, then frame, reply, shape per frame.
 
-    `color_codec="raw"`: format 2 as written before its colour became a PNG.
+    `color_codec="raw"`: format 2 as written before its colour became a PNG; "yuyv": frames from a YUYV camera.
     """
     written = Written(Path(path))
     writer = JobLogWriter(path, job_path, job_text, compression=compression, min_free_bytes=0,
@@ -109,7 +114,8 @@ def write_log(path: Path, frames: int = 4, compression: str = "zstd", seal: bool
     writer.write_calibration(make_calibration())
     writer.write_transition("calibrating", "tracking", "calibrated")
     for index in range(frames):
-        frame, reply, shape = make_frame(index, *size), make_reply(index), make_shape(index, status_of(index))
+        frame = make_frame(index, *size, yuyv=color_codec == "yuyv" and log_format == 2)
+        reply, shape = make_reply(index), make_shape(index, status_of(index))
         writer.write_frame(frame)
         writer.write_gripper(reply)
         writer.write_shape(shape)

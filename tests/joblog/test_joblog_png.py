@@ -73,7 +73,8 @@ def test_bad_png_records_are_refused_with_a_reason() -> None:
 
 def test_format_2_logs_with_raw_colour_still_audit_clean(tmp_path: Path) -> None:
     """Format 2 as written before its colour became a PNG (a bgr8 RawImage) reads, audits and is named so."""
-    for codec, schema in (("raw", "foxglove.RawImage"), ("png", "foxglove.CompressedImage")):
+    for codec, schema in (("raw", "foxglove.RawImage"), ("png", "foxglove.CompressedImage"),
+                          ("yuyv", "foxglove.RawImage")):
         written = write_log(tmp_path / f"{codec}.mcap", frames=3, color_codec=codec)
         scan = Scan(written.path)
         list(scan.messages())

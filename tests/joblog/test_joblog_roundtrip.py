@@ -58,6 +58,10 @@ def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: i
     assert len(log.frames) == 8
     for read, wrote in zip(log.frames, written.frames):
         assert same_array(read.color_bgr, wrote.color_bgr) and same_array(read.depth_z16, wrote.depth_z16)
+        if color_codec == "yuyv":  # the camera's own bytes, and the BGR librealsense makes of them
+            assert read.color_yuyv is not None and same_array(read.color_yuyv, wrote.color_yuyv)
+        else:
+            assert read.color_yuyv is None
         assert read.color_bgr.flags.writeable  # a tracker may paint on its input, as on a live frame
         assert (read.index, read.color_intrinsics, read.depth_intrinsics, read.depth_aligned) == (
             wrote.index, wrote.color_intrinsics, wrote.depth_intrinsics, wrote.depth_aligned)

@@ -13,7 +13,6 @@ import socket
 import threading
 from collections import defaultdict
 
-import cv2
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -22,11 +21,10 @@ from mcap_protobuf.decoder import DecoderFactory
 from cell.cli import _parser
 from cell.commands.run import run_main
 from cell.joblog import LogReader, read_log
-from cell.joblog import foxglove as fx
 from live_job import MAIN_JOB, LiveProcess
 from viewer import Received, Viewer
 
-LOG_CHANNELS = {"/camera/color": "foxglove.CompressedImage", "/camera/depth": "foxglove.RawImage",
+LOG_CHANNELS = {"/camera/color": "foxglove.RawImage", "/camera/depth": "foxglove.RawImage",
                 "/tf": "foxglove.FrameTransform", "/cell/shape_line": "foxglove.SceneUpdate",
                 "/cell/events": "foxglove.Log"}
 LIVE_CHANNELS = {"/live/mask": "foxglove.RawImage", "/live/cloud": "foxglove.PointCloud",
@@ -35,8 +33,8 @@ LIVE_CHANNELS = {"/live/mask": "foxglove.RawImage", "/live/cloud": "foxglove.Poi
 TRACKED_RGB = (0.1, 0.8, 0.2)
 
 
-def _logged_pngs(log) -> dict[bytes, int]:
-    """The PNG bytes of each /camera/color record of the log, and its log time (read as Foxglove reads it)."""
+def _logged_colors(log) -> dict[bytes, int]:
+    """The YUYV bytes of each /camera/color record of the log, and its log time (read as Foxglove reads it)."""
     with open(log, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         return {m.data: message.log_time for _, _, message, m in reader.iter_decoded_messages(topics=["/camera/color"])}
@@ -158,16 +156,16 @@ def test_images_arrive_whole_and_the_line_is_the_logged_shape(watched_job):
     _, _, received, log = watched_job
     contents = read_log(log)
     assert "0 dropped" in _summary(contents)
-    colors = {frame.color_bgr.tobytes(): frame for frame in contents.frames}
+    colors = {frame.color_yuyv.tobytes(): frame for frame in contents.frames}
     depths = {frame.depth_z16.astype("<u2").tobytes() for frame in contents.frames}
-    pngs = _logged_pngs(log)
+    logged = _logged_colors(log)
     assert len(received["/camera/color"]) >= 5
     for item in received["/camera/color"]:
         image = item.message
-        assert image.format == "png" and image.data in pngs  # the very bytes the log holds, not encoded again
-        decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
-        frame = colors[decoded.tobytes()]  # a logged frame's pixels exactly
-        assert decoded.shape == (480, 848, 3) and image.frame_id == "camera_color_optical_frame" and frame.index >= 0
+        assert image.encoding == "yuyv" and image.data in logged  # the very bytes the log holds: the camera's
+        frame = colors[image.data]  # a logged frame's pixels exactly
+        assert (image.width, image.height, image.step) == (848, 480, 2 * 848)
+        assert image.frame_id == "camera_color_optical_frame" and frame.index >= 0
     for item in received["/camera/depth"]:
         assert item.message.encoding == "16UC1" and item.message.data in depths
     for item in received["/live/mask"]:
@@ -226,7 +224,7 @@ def test_replay_plays_the_log_to_a_viewer_with_its_recorded_times(watched_job):
         if entry.kind == "shape":
             shape_times.append((entry.log_time_ns, entry.value))
         elif entry.kind == "frame":
-            frame_times[fx.png_bgr8(entry.value.color_bgr)] = entry.log_time_ns
+            frame_times[entry.value.color_yuyv.tobytes()] = entry.log_time_ns
     process = LiveProcess("replay", str(log), "--no-progress", "--live", "0")
     try:
         viewer = _connect(process.url)
@@ -242,7 +240,7 @@ def test_replay_plays_the_log_to_a_viewer_with_its_recorded_times(watched_job):
     for item, (_, shape) in zip(lines, shape_times):
         assert np.array_equal(_line_points(item.message), shape.points_base_m)
     assert received["/camera/color"]
-    pngs = _logged_pngs(log)  # the replay encodes the colour again: the same PNG bytes as the log's
+    logged = _logged_colors(log)  # the replay sends the colour the log holds: the same bytes, at the same times
     for item in received["/camera/color"]:
-        assert item.log_time_ns == frame_times[item.message.data] == pngs[item.message.data]
+        assert item.log_time_ns == frame_times[item.message.data] == logged[item.message.data]
     assert len(received["/live/cloud"]) == len(shape_times)  # the replay tracked every frame again
