@@ -136,8 +136,11 @@ def test_a_recording_of_rgb8_colour_plays_back_as_bgr_without_yuyv(small_geometr
     assert camera.delivers_yuyv is False
     played = play(path)
     assert [f.index for f in played] == list(range(4))
+    depths = [scene.images(number)[1] for number in range(4)]
     for number, frame in enumerate(played):
         assert frame.color_yuyv is None
-        np.testing.assert_array_equal(frame.color_bgr, scene.images(number)[0])
-        np.testing.assert_array_equal(frame.depth_z16, scene.images(number)[1])
+        np.testing.assert_array_equal(frame.color_bgr, scene.images(number)[0])  # the rgb8 bytes, as BGR, exactly
+        # a recorded depth image; which one playback pairs with this colour is its syncer's choice by time, and
+        # once under load it paired the neighbour's (the tests above compare playback with the live pairing)
+        assert any(np.array_equal(frame.depth_z16, depth) for depth in depths)
 
