@@ -3,10 +3,13 @@
     PYTHONPATH=. python bench/joblog.py [--frames 150] [--dir /tmp]
 
 Frames: the D435 colour image in tests/data resized to 848x480 with sensor-like
-noise, and a depth image of a table plane with noise and holes (z16, 1 mm units),
-so that compression sees what a camera delivers rather than random or flat bytes.
-Prints, per variant (log format 2 with PNG colour, format 2 with raw colour as
-written before, format 1): the control loop's time per frame (write_frame +
+noise, delivered as a D435i does (the imager's YUYV of it, and librealsense's BGR
+of that YUYV: `cell/camera/yuyv.py`), and a depth image of a table plane with
+noise and holes (z16, 1 mm units), so that compression sees what a camera
+delivers rather than random or flat bytes. Prints, per variant (log format 2 with
+the camera's YUYV colour, as `cell run` logs it; format 2 with PNG colour, as for
+a camera that delivered BGR; format 2 with raw BGR colour as written before;
+format 1): the control loop's time per frame (write_frame +
 write_gripper + write_shape + flush), the CPU time the loop's thread spends in
 those calls, the sustained rate including the final seal, MB/s of raw image
 bytes, bytes on disk per frame (and the ratio to format 1's in the same run) and
@@ -30,6 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "joblog"))
 
+from cell.camera.yuyv import bgr_to_yuyv, yuyv_to_bgr  # noqa: E402
 from cell.joblog import LogReader  # noqa: E402
 from cell.joblog.writer import JobLogWriter  # noqa: E402
 from cell.values import Frame  # noqa: E402
@@ -50,15 +54,15 @@ def camera_frames(count: int) -> list[Frame]:
     plane_mm = 540 + 0.05 * rows - 0.02 * cols
     patterns = []
     for _ in range(8):
-        color = np.clip(base + rng.normal(0, 2.0, base.shape), 0, 255).astype(np.uint8)
+        yuyv = bgr_to_yuyv(np.clip(base + rng.normal(0, 2.0, base.shape), 0, 255).astype(np.uint8))
         depth = np.round(plane_mm + rng.normal(0, 1.5, plane_mm.shape)).astype(np.uint16)
         depth[rng.random(depth.shape) < 0.03] = 0
-        patterns.append((color, depth))
+        patterns.append((yuyv_to_bgr(yuyv), depth, yuyv))
     intrinsics = type(COLOR_INTRINSICS)(WIDTH, HEIGHT, 424.6, 239.2, 610.3, 610.1, "inverse_brown_conrady", (0.0,) * 5)
     from cell.values import Extrinsics
 
-    return [Frame(i, i * 33.3, *patterns[i % len(patterns)], 0.001, intrinsics, intrinsics, Extrinsics.identity(), True)
-            for i in range(count)]
+    return [Frame(i, i * 33.3, color, depth, 0.001, intrinsics, intrinsics, Extrinsics.identity(), True, yuyv)
+            for i, (color, depth, yuyv) in ((i, patterns[i % len(patterns)]) for i in range(count))]
 
 
 def plain_write(path: Path, frames: list[Frame]) -> tuple[float, float]:
@@ -105,7 +109,8 @@ def log_write(path: Path, frames: list[Frame], compression: str, flush: bool, fp
 
 
 def writer_parts(frame: Frame, shape, repeat: int = 20) -> list[tuple[str, float]]:
-    """What format 2's writer thread does per frame, part by part: (part, ms) on this thread."""
+    """What format 2's writer thread does per frame of YUYV colour, part by part, and the PNG a BGR camera's colour
+    would take instead: (part, ms) on this thread."""
     import hashlib
 
     import zstandard
@@ -115,23 +120,23 @@ def writer_parts(frame: Frame, shape, repeat: int = 20) -> list[tuple[str, float
     from cell.joblog.content import encode_frame_meta, encode_shape
     from cell.joblog.writer import _json
 
-    png = foxglove.png_bgr8(frame.color_bgr)
-    color = foxglove.png_image(0, foxglove.COLOR_FRAME, png)
-    depth = foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16)
+    images = lambda: (foxglove.raw_image(0, foxglove.COLOR_FRAME, frame.color_yuyv),  # noqa: E731
+                      foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16))
+    color, depth = images()
     payloads = [color.encode(), depth.encode()]
+    chunk = b"".join(payloads)
     compressor = zstandard.ZstdCompressor(level=1)
-    compressed = compressor.compress(payloads[1])
-    parts = [("PNG of the colour (fpng, with BGR to RGB)", lambda: foxglove.png_bgr8(frame.color_bgr)),
-             ("depth RawImage", lambda: foxglove.raw_image(0, foxglove.DEPTH_FRAME, frame.depth_z16)),
+    compressed = compressor.compress(chunk)
+    parts = [("colour (yuyv) and depth RawImages", images),
              ("protobuf encoding", lambda: (color.encode(), depth.encode())),
              ("JSON of the frame and the shape", lambda: (_json(encode_frame_meta(frame)), _json(encode_shape(shape)))),
              ("sha256 of the payloads", lambda: [hashlib.sha256(p).digest() for p in payloads]),
              ("chunk assembly (join)", lambda: b"".join(payloads)),
-             ("CRC-32 of the chunks and the data section (ISA-L)",
-              lambda: (crc32(payloads[0]), crc32(payloads[1]), crc32(payloads[0]), crc32(compressed))),
-             ("zstd level 1 of the depth chunk", lambda: compressor.compress(payloads[1]))]
+             ("CRC-32 of the chunk and the data section (ISA-L)", lambda: (crc32(chunk), crc32(compressed))),
+             ("zstd level 1 of the frame's chunk", lambda: compressor.compress(chunk))]
     out = []
-    for name, work in parts:
+    for name, work in parts + [("instead, for BGR colour: its PNG (fpng, with BGR to RGB)",
+                                lambda: foxglove.png_bgr8(frame.color_bgr))]:
         work()
         start = time.thread_time()
         for _ in range(repeat):
@@ -157,9 +162,10 @@ def main() -> None:
         print(f"{'plain file write (baseline)':<34}{loop_s * 1e3:>14.2f}{'':>8}{'':>12}{base_rate:>10.1f}"
               f"{base_rate * raw_mb:>10.1f}{raw_mb:>10.2f}{'':>9}{1.0:>9.2f}")
         format_1_bytes = None
-        for log_format, codec, compression, fps in ((1, "raw", "zstd", 0), (2, "png", "zstd", 0), (2, "raw", "zstd", 0),
-                                                    (2, "png", "none", 0), (2, "png", "zstd", 30),
-                                                    (2, "raw", "zstd", 30), (1, "raw", "zstd", 30)):
+        for log_format, codec, compression, fps in ((1, "raw", "zstd", 0), (2, "yuyv", "zstd", 0), (2, "png", "zstd", 0),
+                                                    (2, "raw", "zstd", 0), (2, "yuyv", "none", 0),
+                                                    (2, "yuyv", "zstd", 30), (2, "png", "zstd", 30),
+                                                    (1, "raw", "zstd", 30)):
             path = folder / f"f{log_format}-{codec}-{compression}-{fps}.mcap"
             times, total, cpu_s, caller_s = log_write(path, frames, compression, True, fps, log_format, codec)
             rate, size = args.frames / total, path.stat().st_size
@@ -170,14 +176,16 @@ def main() -> None:
                   f"{caller_s * 1e3 / args.frames:>12.2f}{rate:>10.1f}{rate * raw_mb:>10.1f}"
                   f"{size / 1e6 / args.frames:>10.3f}{size / format_1_bytes:>9.2f}{rate / base_rate:>9.2f}"
                   f"{cpu_s * 1e3 / args.frames:>14.2f}")
-        start = time.perf_counter()
-        count = sum(1 for entry in LogReader(folder / "f2-png-zstd-0.mcap") if entry.kind == "frame")
-        read_s = time.perf_counter() - start
-        print(f"read back (verified, format 2 png colour, zstd): {count / read_s:.1f} frames/s, "
-              f"{read_s / count * 1e3:.2f} ms/frame")
+        for codec in ("yuyv", "png"):
+            start = time.perf_counter()
+            count = sum(1 for entry in LogReader(folder / f"f2-{codec}-zstd-0.mcap") if entry.kind == "frame")
+            read_s = time.perf_counter() - start
+            print(f"read back (verified, format 2 {codec} colour, zstd): {count / read_s:.1f} frames/s, "
+                  f"{read_s / count * 1e3:.2f} ms/frame")
     parts = writer_parts(frames[0], make_shape(0))
-    print("format 2's writer per frame, part by part (CPU ms of this thread; the file write comes on top): "
-          + ", ".join(f"{name} {ms:.2f}" for name, ms in parts) + f"; total {sum(ms for _, ms in parts):.2f}")
+    print("format 2's writer per frame of YUYV colour, part by part (CPU ms of this thread; the file write comes on "
+          "top): " + ", ".join(f"{name} {ms:.2f}" for name, ms in parts[:-1])
+          + f"; total {sum(ms for _, ms in parts[:-1]):.2f}; {parts[-1][0]} {parts[-1][1]:.2f}")
 
 
 if __name__ == "__main__":
