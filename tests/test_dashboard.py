@@ -300,3 +300,18 @@ def test_the_first_screen_is_shown_before_start_returns():
             assert "quadratic_dlo8" in console.file.getvalue()
         finally:
             runner.stop()
+
+
+def test_the_rendering_process_yields_the_cores_to_the_cell():
+    import os
+
+    from cell.dashboard.process import DASHBOARD_NICENESS, RenderProcess
+
+    renderer = RenderProcess()
+    try:
+        text = renderer.render(a_snapshot(), 100, 30, None)  # answered: the child has set its priority
+        assert text.strip()
+        child = os.getpriority(os.PRIO_PROCESS, renderer._process.pid)
+        assert child == min(19, os.getpriority(os.PRIO_PROCESS, 0) + DASHBOARD_NICENESS)
+    finally:
+        renderer.close()

@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import io
 import multiprocessing
+import os
 from multiprocessing.connection import Connection
 
 from cell.dashboard.snapshot import Snapshot
 from cell.signals import ignore_stop_signals
+
+#: how much lower than the cell's the rendering process's scheduling priority is (nice increment)
+DASHBOARD_NICENESS = 10
 
 
 class RenderProcess:
@@ -63,6 +67,9 @@ def screen_text(snapshot: Snapshot, width: int, height: int, color_system: str |
 def _serve(conn: Connection) -> None:
     # The operator's Ctrl-C and a SIGTERM are the cell's to handle: the child ends when the cell closes the pipe.
     ignore_stop_signals()
+    # Where cores are short, the tracking loop and the log writer go first: a screen drawn a little late costs
+    # nothing, a frame late costs the job
+    os.nice(DASHBOARD_NICENESS)
     while True:
         try:
             request = conn.recv()
