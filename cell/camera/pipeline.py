@@ -26,7 +26,6 @@ class PipelineCamera(CameraSource):
         self._pipeline: rs.pipeline | None = None
         self._assembler: FrameAssembler | None = None
         self._device_name = ""
-        self._color_format: rs.format | None = None  # the colour stream's, once started
 
     @abc.abstractmethod
     def _configure(self, config: rs.config) -> None:
@@ -56,8 +55,7 @@ class PipelineCamera(CameraSource):
             depth = profile.get_stream(rs.stream.depth)
             color = profile.get_stream(rs.stream.color)
             geometry = geometry_from_profiles(depth, color, device.first_depth_sensor().get_depth_scale())
-            self._color_format = color.format()
-            self._assembler = FrameAssembler(geometry, self.processing, self._color_format)
+            self._assembler = FrameAssembler(geometry, self.processing, color.format())
         except (RuntimeError, CameraError) as exc:
             self.stop()
             raise self._start_failed(str(exc)) from None
@@ -93,10 +91,10 @@ class PipelineCamera(CameraSource):
 
     @property
     def delivers_yuyv(self) -> bool:
-        if self._color_format is None:
+        if self._assembler is None:
             raise CameraError(f"{self.description}: the colour format is known once the camera has started "
                               "(or been probed)")
-        return self._color_format == rs.format.yuyv
+        return self._assembler.yuyv
 
 
 def device_info(device: rs.device, field: rs.camera_info) -> str:
