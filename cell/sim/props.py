@@ -33,7 +33,7 @@ HOUSING_SIZE_M = (0.045, 0.060, 0.050)
 SAME_COLOUR_GAP_M = 0.04
 FOREARM_RADIUS_M = 0.025
 ARM_RADIUS_M = 0.042
-#: How high above what it hides the arm link passes (on the line of sight to the camera).
+#: How far from what it hides the arm link passes, on the line of sight to the camera.
 ARM_CLEARANCE_M = 0.07
 
 
@@ -90,9 +90,14 @@ def _level_frame(tangent: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(UP, x), UP])
 
 
-def _towards_camera(point: np.ndarray, camera_base_m: np.ndarray, height_m: float) -> np.ndarray:
-    """The point `height_m` above `point` on its line of sight to the camera."""
-    return point + (camera_base_m - point) * height_m / max(camera_base_m[2] - point[2], 1e-3)
+def _towards_camera(point: np.ndarray, camera_base_m: np.ndarray, distance_m: float) -> np.ndarray:
+    """The point `distance_m` from `point` on its line of sight to the camera (never past
+    the camera). A distance, not a height: for a camera looking from the side, as at the
+    hanging U, a height above the DLO lies most of the way to the lens, and an arm link
+    there filled the image."""
+    ray = camera_base_m - point
+    length = float(np.linalg.norm(ray))
+    return point + ray * min(distance_m / max(length, 1e-9), 1.0)
 
 
 def occluder_props(occluder: Occluder, key: str, fraction: float, centreline: np.ndarray,

@@ -100,6 +100,23 @@ def test_the_arm_hides_the_dlo_end_next_to_its_gripper(scripted):
     assert (covered.truth.occluder_masks["arm4"] & left_end).sum() > 0
 
 
+def test_an_arm_seen_from_the_side_hides_the_end_not_the_whole_dlo():
+    """The hanging U's camera looks from the front, nearly level with the grippers: the arm link
+    passes its clearance from the DLO along the line of sight, not that height above it (most of
+    the way to the lens), so the rest of the U stays in view, in colour and in depth."""
+    arm = "  distractors: []\n  occluders:\n  - kind: arm\n    start_s: 1.0\n    end_s: 9.0\n" \
+          "    from_fraction: 0.12\n    to_fraction: 0.12\n"
+    job = job_with(arm, "u_hanging_dlo3")
+    scene, poses = SimScene(job), final_clamp_poses(job)
+    free, covered = scene.render(0.5, *poses), scene.render(5.0, *poses)
+    held = free.truth.dlo_mask.sum()
+    assert 0.3 * held < covered.truth.dlo_mask.sum() < 0.9 * held
+    aligned = preview.align_depth_to_color(covered.depth_z16, scene.profile) * scene.profile.depth_scale_m
+    near, far = job.tracker.depth_band_m
+    in_band = covered.truth.dlo_mask & (aligned >= near) & (aligned <= far)
+    assert in_band.sum() > 0.3 * held  # the depth camera sees it too
+
+
 def test_distractor_lies_on_the_table_in_the_dlos_colour(scripted):
     job, scene, poses = scripted
     frame = scene.render(9.5, *poses)
