@@ -21,7 +21,8 @@ banded linear solves (one for x and y, one for z) that balance
     the grip points       |y_0 - g_right|^2 / grip_sigma^2, |y_K-1 - g_left|^2 / grip_sigma^2
     gravity (cold start)  - SAG_M / s0^2 sum_k y_k . down
 
-where l is the held length over the links, t_k the link's direction at the last step (the
+where l is the held length over the links (the rest length, grown by up to REST_GAIN_MAX
+where bending holds the chain shorter), t_k the link's direction at the last step (the
 length term made linear), v the voxel size and s0 the noise floor (a third of a voxel). sigma shrinks from
 the start's misfit to that floor. Nodes no point is assigned to (a hand, an arm, a box of
 the DLO's colour) follow bending and length alone: the gap is bridged. The cost is a
@@ -56,6 +57,12 @@ SAG_M = 1.5e-4
 #: off along the ray. A tenth: 119 of the scoreboard's 140 bounded runs within the bounds,
 #: 108 with 1; with 0.25 the translucent quadratic_dlo4's clean run reached 11.6 mm (0.1: 9.1)
 DEPTH_WEIGHT = 0.1
+#: the links' rest length may grow to this times their share of the held length. The bending
+#: term pulls a curved chain shorter than its length term holds it (the 6 cm loop under a hand
+#: came out 140 of its 150 mm, cutting across the hidden stretch); each step scales the rest
+#: length by held / current, so that the chain settles at the held length. Beyond about 1.1
+#: the unseen bottom of the loop sagged away from the camera instead (19 mm off)
+REST_GAIN_MAX = 1.08
 
 
 @dataclass(frozen=True)
@@ -153,7 +160,7 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     d2m = squared_distances(x, y * w, xx)
     # the start's misfit, robust to the points it should ignore (a free end, a blob)
     sigma2 = max(median(d2m.min(axis=1)) if len(x) else floor2, floor2)
-    taken = 0
+    taken, rest_gain = 0, 1.0
     for taken in range(1, steps + 1):
         # exponents below -40 weigh nothing beside the outlier term; exp() of them would
         # be a hundred times slower (subnormal results)
@@ -163,6 +170,9 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         links = y[1:] - y[:-1]
         norms = np.sqrt(np.einsum("kd,kd->k", links, links))
         link_m = (length_m if length_m is not None else float(norms.sum())) / (k - 1)
+        if length_m is not None:
+            rest_gain = min(max(rest_gain * length_m / max(float(norms.sum()), 1e-9), 1.0), REST_GAIN_MAX)
+            link_m *= rest_gain
         pull = (stretch * link_m) * links / np.maximum(norms, 1e-12)[:, None]
         rhs = target + px * w / sigma2
         rhs[:-1] -= pull  # d1' (l t): each link pulls its two nodes apart

@@ -117,6 +117,32 @@ def test_length_and_smoothness_bridge_a_hidden_stretch():
     assert ts.distance_to_polyline(held, truth).max() < 0.005
 
 
+def test_a_tight_loop_under_a_hand_keeps_its_held_length(monkeypatch):
+    """A 6 cm loop between grip points 5 cm apart, a quarter of it hidden (a hand), tracked
+    frame after frame from its last shape: bending pulls a chain this curved shorter than the
+    length term holds it, so the rest length grows (up to REST_GAIN_MAX) until the chain comes
+    nearer its held length; with the rest length fixed it stays short and cuts across the
+    hidden stretch."""
+    import cell.tracker.curve as curve
+
+    truth = ts.dlo_axis("loop", right=(0.0, -0.025, 0.44), left=(0.0, 0.025, 0.44), radius_m=0.032, n=400)
+    held = curve.arc_length_m(truth)
+    s = np.linspace(0.0, 1.0, len(truth))
+    rng = np.random.default_rng(3)
+    seen = truth[(s < 0.55) | (s > 0.8)][::5]
+    seen = seen + rng.normal(0.0, 1.0, seen.shape) * [0.0007, 0.0007, 0.002]
+    out = {}
+    for gain in (curve.REST_GAIN_MAX, 1.0):
+        monkeypatch.setattr(curve, "REST_GAIN_MAX", gain)
+        chain = resample(truth, 40)
+        for _ in range(8):
+            chain, _ = register(seen, chain, truth[0], truth[-1], curve_params(), held, curve.WARM_STEPS)
+        out[gain] = (curve.arc_length_m(chain), ts.distance_to_polyline(truth, chain).max())
+    (grown, worst), (fixed, worst_fixed) = out.values()
+    assert grown > 0.965 * held and fixed < grown - 0.002, (held, out)
+    assert worst < 0.0025 and worst_fixed > worst + 0.0003, out
+
+
 def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch):
     """A DLO sagging 4 cm over a 50 cm span (a tilted camera: gravity is not its z), its
     middle 35 % unseen (a translucent hose's depth holes), from the spanning tree's start,
