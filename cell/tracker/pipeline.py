@@ -46,8 +46,12 @@ COUNTS = dict(band_px=0, mapped_px=0, hsv_px=0, closed_px=0, contours_found=0, c
               gripper_pts=0, fit_pts=0, degree=-1)
 #: the curve model starts afresh from the whole cloud too when the tube gate keeps less than this
 GATE_KEPT_RATIO = 0.7
-#: ... and takes it only if it is not longer than this times the held length (or the last one)
+#: ... and takes it only if it is not longer than this times the held length (or the last one),
 FRESH_LENGTH_RATIO = 1.015
+#: if its capped mean squared misfit to the whole cloud is below this times the warm chain's (0.7
+#: left the warm chain 13 mm off in single frames at ratios of 0.705 and 0.709, the grippers
+#: turning fastest: the twist, the U with distractors)
+FRESH_CLOUD_RATIO = 0.75
 #: ... and whose capped mean squared misfit to the tube's own points is at most this times the warm
 #: chain's (measured: 1.0 where the tube cut the DLO off, 4 to 20 where the fresh chain went to a box)
 FRESH_TUBE_RATIO = 1.5
@@ -322,15 +326,8 @@ class Tracker:
                 chain = fit_chain(inliers[near], right, left, chain.nodes_cam_m, p, length, self._down_cam)
         if prepared.ungated is not None and status == TRACKED:
             fresh = fit_chain(prepared.ungated, right, left, None, p, length, self._down_cam)
-            cap = 2.0 * p.voxel_size_m
-            # a fresh chain longer than the DLO went round something of its colour (a box on it); one
-            # that explains the tube's points worse than the warm chain left the DLO for something of
-            # its colour beside it (a box above it: the DLO itself is in the tube)
-            if fresh.length_m <= FRESH_LENGTH_RATIO * (length or chain.length_m) and \
-                    misfit_m2(prepared.ungated, fresh.nodes_cam_m, cap) < 0.7 * misfit_m2(prepared.ungated,
-                                                                                         chain.nodes_cam_m, cap) and \
-                    misfit_m2(inliers, fresh.nodes_cam_m, cap) <= FRESH_TUBE_RATIO * misfit_m2(inliers,
-                                                                                              chain.nodes_cam_m, cap):
+            if _fresh_is_better(fresh, chain, prepared.ungated, inliers, length or chain.length_m,
+                                2.0 * p.voxel_size_m):
                 chain, start = fresh, f"{fresh.start} of the whole cloud (the tube kept too little of it)"
         held = "" if length is None else f" (held {length * 1e3:.0f} mm" + (")" if p.held_length_m else ", as last seen)")
         return _Model(resample(chain.nodes_cam_m, p.samples), _NO_COEFFS, _NO_COEFFS, np.eye(4), float("nan"),
@@ -437,6 +434,20 @@ def _gripper_positions(grippers: GripperReply):
             p = np.full(1, np.nan)
         out.append(p if p.shape == (3,) and np.isfinite(p).all() else None)
     return out
+
+
+def _fresh_is_better(fresh, warm, cloud_cam_m, tube_cam_m, length_m: float, cap_m: float) -> bool:
+    """Whether a fresh chain through the whole cloud replaces the warm one (the tube kept too
+    little of the cloud). A fresh chain longer than the DLO went round something of its colour
+    (a box on it); one that explains the tube's points worse than the warm chain left the DLO
+    for something of its colour beside it (a box above it: the DLO itself is in the tube)."""
+    if fresh.length_m > FRESH_LENGTH_RATIO * length_m:
+        return False
+    if misfit_m2(cloud_cam_m, fresh.nodes_cam_m, cap_m) >= FRESH_CLOUD_RATIO * misfit_m2(cloud_cam_m, warm.nodes_cam_m,
+                                                                                         cap_m):
+        return False
+    return misfit_m2(tube_cam_m, fresh.nodes_cam_m, cap_m) <= FRESH_TUBE_RATIO * misfit_m2(tube_cam_m, warm.nodes_cam_m,
+                                                                                           cap_m)
 
 
 def _checked_color(frame: Frame) -> np.ndarray:
