@@ -34,7 +34,7 @@ from cell.tracker.curve import arc_length_m, fit_chain, longest_unseen_m, misfit
 from cell.tracker.depth import band_image
 from cell.tracker.fit import fit_curve, fitting_frame, usable_degree
 from cell.heap import keep_freed_memory
-from cell.tracker.occlusion import MaskCrop, ReferenceMasks, and_masks
+from cell.tracker.occlusion import MaskCrop, ReferenceMasks, StillClock, and_masks
 from cell.tracker.params import TrackerError, TrackerParams
 from cell.tracker.prior import MAX_TRAVEL_M, Prior, adaptive_band_m, in_tube
 from cell.tracker.segment import segment
@@ -93,12 +93,14 @@ class Tracker:
         self.reference = reference
         self._clock = clock
         self._prior: Prior | None = None
+        self._still = StillClock()  # how long the grippers have stood still: for the reference match
         self._seen_length_m: float | None = None  # the curve's length when last seen whole
         keep_freed_memory()  # a frame's temporaries would fault their pages in on every frame
 
     def reset(self) -> None:
         """Forget the last tracked shape: the next frame is tracked as a first one."""
         self._prior = None
+        self._still = StillClock()
         self._seen_length_m = None
 
     def track(self, frame: Frame, grippers: GripperReply) -> Shape:
@@ -152,7 +154,7 @@ class Tracker:
                       contours_kept=seg.contours_kept, contour_px=seg.contour_px)
         watch.lap("segment")
 
-        keep, ref_note = self._occlusion(seg, grips_base, counts, image_shape)
+        keep, ref_note = self._occlusion(seg, grips_base, grippers.t_monotonic_s, counts, image_shape)
         keep, blob_note = self._without_blobs(seg, band, frame, keep)
         watch.lap("occlusion")
 
@@ -209,7 +211,7 @@ class Tracker:
         if shape.status == TRACKED and grips_cam[0] is not None and grips_cam[1] is not None:
             self._prior = Prior.of(shape.points_cam_m, grips_cam[0], grips_cam[1])
 
-    def _occlusion(self, seg, grips_base, counts, image_shape):
+    def _occlusion(self, seg, grips_base, t_s, counts, image_shape):
         """The live contour mask ANDed with the reference frame nearest in gripper positions."""
         ref = self.reference
         if ref is None:
@@ -219,7 +221,7 @@ class Tracker:
                                f"the frame is {image_shape[1]}x{image_shape[0]}")
         if grips_base[0] is None or grips_base[1] is None:
             return None, "; no gripper positions to match the reference run: mask not ANDed"
-        index, distance = ref.match(*grips_base)
+        index, distance = ref.match(*grips_base, still_s=self._still.still_s(*grips_base, t_s))
         keep = and_masks(seg.contour_mask, ref.mask(index).over(seg.roi))
         counts.update(reference_frame=index, reference_px=int(np.count_nonzero(keep)))
         return keep, f"; ANDed with reference frame {index} ({distance * 1e3:.1f} mm away)"
@@ -420,7 +422,7 @@ def reference_masks(pairs: Iterable[tuple[Frame, GripperReply]], params: Tracker
     entries = []
     for frame, reply in pairs:
         _, crop = tracker.track_with_mask(frame, reply)
-        entries.append((reply.right_base_m, reply.left_base_m, crop))
+        entries.append((reply.right_base_m, reply.left_base_m, crop, reply.t_monotonic_s))
     return ReferenceMasks(entries)
 
 

@@ -11,6 +11,7 @@ import pytest
 import tracker_scene as ts
 from cell.tracker import MaskCrop, ReferenceMasks, Tracker, TrackerError, reference_masks
 from cell.tracker.literal import LibrealsenseCameraSide, track_literal
+from cell.tracker.occlusion import StillClock
 
 OCCLUDER_M = (0.03, 0.02, 0.012)
 
@@ -65,6 +66,31 @@ def test_matching_is_by_gripper_positions():
     assert len(masks) == 6 and masks.image_shape == (8, 8)
 
 
+def test_grippers_standing_still_are_matched_by_how_long_they_have():
+    """Three frames moving, then five where the grippers stand still while the DLO changes (a
+    gripper turning in place): every still frame is 0 mm away, so the one whose grippers had
+    stood still as long as the live ones is taken; without the replies' times, the first."""
+    still = ((0.4, -0.06, 0.15), (0.4, 0.06, 0.15))
+    places = [((0.4, -0.09 + 0.01 * i, 0.15), (0.4, 0.09 - 0.01 * i, 0.15)) for i in range(3)] + [still] * 5
+    masks = [np.eye(8, dtype=np.uint8) * (i + 1) for i in range(len(places))]
+    timed = ReferenceMasks([(r, l_, m, 2.0 + 0.25 * i) for i, ((r, l_), m) in enumerate(zip(places, masks))])
+    untimed = ReferenceMasks([(r, l_, m) for (r, l_), m in zip(places, masks)])
+    for still_s, expected in ((0.0, 3), (0.26, 4), (0.7, 6), (30.0, 7)):
+        assert timed.match(*still, still_s=still_s) == (expected, 0.0)
+        assert untimed.match(*still, still_s=still_s) == (3, 0.0)
+    assert timed.match(*places[1], still_s=5.0)[0] == 1  # moving: the place decides
+
+
+def test_the_still_clock_restarts_when_the_grippers_move():
+    clock = StillClock()
+    a, b = ((0.4, -0.06, 0.15), (0.4, 0.06, 0.15)), ((0.4, -0.06, 0.15), (0.4, 0.0601, 0.15))
+    assert [clock.still_s(*a, t) for t in (1.0, 1.5, 3.0)] == [0.0, 0.5, 2.0]
+    assert clock.still_s(*b, 3.1) == pytest.approx(2.1)  # 0.1 mm: the same place
+    moved = ((0.4, -0.06, 0.15), (0.4, 0.062, 0.15))
+    assert clock.still_s(*moved, 3.2) == 0.0 and clock.still_s(*moved, 3.5) == pytest.approx(0.3)
+    assert clock.still_s(*moved, 1.0) == 0.0  # a clock that went back (another run) starts again
+
+
 def test_mask_crops_round_trip():
     image = np.zeros((50, 70), np.uint8)
     image[10:20, 30:45] = 7
@@ -80,6 +106,7 @@ def test_mask_crops_round_trip():
     ([((0, 0, 0), (0, 0, 0), np.zeros(4))], "2-D"),
     ([((0, 0, 0), (0, 0, 0), np.zeros((4, 4))), ((0, 0, 0), (0, 0, 0), np.zeros((5, 4)))], "the first one"),
     ([(1, 2)], "must be"),
+    ([((0, 0, 0), (0, 0, 0), np.zeros((4, 4)), 1.0, 2.0)], "must be"),
 ])
 def test_bad_references_raise_a_tracker_error(entries, words):
     with pytest.raises(TrackerError, match=words):
