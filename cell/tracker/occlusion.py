@@ -86,7 +86,7 @@ class ReferenceMasks:
             if masks and crop.image_shape != masks[0].image_shape:
                 raise TrackerError(f"reference entry {i}: mask is {crop.image_shape}, "
                                    f"the first one {masks[0].image_shape}")
-            positions.append(np.concatenate([r, l_]))
+            positions.append(_place(r, l_))
             masks.append(crop)
         if not masks:
             raise TrackerError("a reference needs at least one frame")
@@ -111,8 +111,7 @@ class ReferenceMasks:
         (within SAME_PLACE_M), the one whose grippers had stood still for the time nearest
         `still_s` (how long the live grippers have), when both runs' times are known; other
         ties go to the earliest frame."""
-        live = np.concatenate([np.asarray(right_base_m, float).reshape(3), np.asarray(left_base_m, float).reshape(3)])
-        d = np.linalg.norm(self._positions - live, axis=1)
+        d = np.linalg.norm(self._positions - _place(right_base_m, left_base_m), axis=1)
         i = int(np.argmin(d))
         if still_s is not None and self._still_s is not None:
             same = np.flatnonzero(d <= d[i] + SAME_PLACE_M)
@@ -131,10 +130,15 @@ class StillClock:
         self._place, self._since_s = None, 0.0
 
     def still_s(self, right_base_m, left_base_m, t_s: float) -> float:
-        place = np.concatenate([np.asarray(right_base_m, float).reshape(3), np.asarray(left_base_m, float).reshape(3)])
+        place = _place(right_base_m, left_base_m)
         if self._place is None or np.linalg.norm(place - self._place) > SAME_PLACE_M or t_s < self._since_s:
             self._place, self._since_s = place, t_s
         return t_s - self._since_s
+
+
+def _place(right_base_m, left_base_m) -> np.ndarray:
+    """Both grippers' positions as one (6,) vector: the place a reference frame is matched by."""
+    return np.concatenate([np.asarray(right_base_m, float).reshape(3), np.asarray(left_base_m, float).reshape(3)])
 
 
 def and_masks(live: np.ndarray, reference: np.ndarray) -> np.ndarray:
