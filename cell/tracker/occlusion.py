@@ -76,9 +76,10 @@ class ReferenceMasks:
                 right, left, mask, *when = entry
                 if len(when) > 1:
                     raise ValueError
+                t_s = float(when[0]) if when else None
             except (TypeError, ValueError):
                 raise TrackerError(f"reference entry {i} must be (right_base_m, left_base_m, mask[, t_s])") from None
-            times.append(float(when[0]) if when and np.isfinite(float(when[0])) else None)
+            times.append(t_s if t_s is not None and np.isfinite(t_s) else None)
             r, l_ = (np.asarray(p, dtype=float).reshape(-1) for p in (right, left))
             if r.shape != (3,) or l_.shape != (3,) or not (np.isfinite(r).all() and np.isfinite(l_).all()):
                 raise TrackerError(f"reference entry {i}: gripper positions must be 3 finite numbers each")

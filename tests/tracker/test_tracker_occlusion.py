@@ -107,6 +107,7 @@ def test_mask_crops_round_trip():
     ([((0, 0, 0), (0, 0, 0), np.zeros((4, 4))), ((0, 0, 0), (0, 0, 0), np.zeros((5, 4)))], "the first one"),
     ([(1, 2)], "must be"),
     ([((0, 0, 0), (0, 0, 0), np.zeros((4, 4)), 1.0, 2.0)], "must be"),
+    ([((0, 0, 0), (0, 0, 0), np.zeros((4, 4)), "soon")], "must be"),
 ])
 def test_bad_references_raise_a_tracker_error(entries, words):
     with pytest.raises(TrackerError, match=words):
