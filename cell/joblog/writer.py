@@ -297,11 +297,11 @@ class JobLogWriter:
         The images are copied (the caller may reuse or paint on them once this
         returns); they are encoded on the writer's thread.
         """
-        color = np.asarray(frame.color_bgr if self.color_codec != "yuyv" else frame.color_yuyv)
-        depth = np.asarray(frame.depth_z16)
         if self.color_codec == "yuyv" and frame.color_yuyv is None:
             raise ValueError(f"frame {frame.index}: a log of the camera's YUYV colour needs the frame's color_yuyv "
                              f"(this frame's camera delivered BGR)")
+        color = np.asarray(frame.color_bgr if self.color_codec != "yuyv" else frame.color_yuyv)
+        depth = np.asarray(frame.depth_z16)
         channels = 2 if self.color_codec == "yuyv" else 3
         if color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != channels or color.size == 0:
             raise ValueError(f"frame {frame.index}: the colour must be a non-empty (H, W, {channels}) uint8 image, "
