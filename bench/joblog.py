@@ -61,8 +61,12 @@ def camera_frames(count: int) -> list[Frame]:
     intrinsics = type(COLOR_INTRINSICS)(WIDTH, HEIGHT, 424.6, 239.2, 610.3, 610.1, "inverse_brown_conrady", (0.0,) * 5)
     from cell.values import Extrinsics
 
-    return [Frame(i, i * 33.3, color, depth, 0.001, intrinsics, intrinsics, Extrinsics.identity(), True, yuyv)
-            for i, (color, depth, yuyv) in ((i, patterns[i % len(patterns)]) for i in range(count))]
+    frames = []
+    for i in range(count):
+        color, depth, yuyv = patterns[i % len(patterns)]
+        frames.append(Frame(i, i * 33.3, color, depth, 0.001, intrinsics, intrinsics, Extrinsics.identity(), True,
+                            yuyv))
+    return frames
 
 
 def plain_write(path: Path, frames: list[Frame]) -> tuple[float, float]:
