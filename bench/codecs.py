@@ -9,12 +9,16 @@ the synthetic cell at 848x480 and the real D435 frame of tests/data (640x480,
 its native size, so no resampling smooths its sensor noise), and the same two as the
 YUYV a D435i's imager sends (`cell/camera/yuyv.py`), what format 2 logs. Depth: the
 synthetic cell's D435i noise model only (no real depth frame is shipped).
+The last table puts each way of writing a whole frame (its YUYV and its depth)
+against the log writer's budget of docs/log-format.md: 5 ms of CPU and 0.75x
+format 1's bytes, and says whether Foxglove can show both images.
 """
 
 from __future__ import annotations
 
 import argparse
 import base64
+import hashlib
 import os
 import statistics
 import struct
@@ -35,7 +39,7 @@ from isal import isal_zlib  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from frames import real_colour, synthetic_frames  # noqa: E402
 
-from cell.camera.yuyv import bgr_to_yuyv  # noqa: E402  the synthetic imager's YUYV
+from cell.camera.yuyv import bgr_to_yuyv, yuyv_to_bgr  # noqa: E402  the synthetic imager's YUYV
 from cell.joblog.foxglove import png_bgr8  # noqa: E402  the log's own colour encoder (fpng)
 
 cv2.setNumThreads(1)
@@ -149,6 +153,74 @@ DEPTH = {
 }
 
 
+def _zstd(level, **params):
+    """zstd at `level`, with some of its parameters changed (a larger hash table, a shorter minimum match)."""
+    if params:
+        settings = zstandard.ZstdCompressionParameters.from_level(level, **params)
+        return zstandard.ZstdCompressor(compression_params=settings).compress
+    return zstandard.ZstdCompressor(level=level).compress
+
+
+#: what the writer could do with one frame's two images (the camera's YUYV and z16): (colour, depth)
+#: encoders over the images' raw bytes or the images, and whether Foxglove shows both. Foxglove reads
+#: MCAP chunks in zstd or lz4 and image payloads raw or as PNG, JPEG, WebP, AVIF: not RVL nor JPEG-XL
+FRAME_CODECS = {
+    **{f"zstd {level} both": (_zstd(level), _zstd(level), True) for level in (3, 2, 1, -1, -2, -4)},
+    "zstd 1, hash log 16": (_zstd(1, hash_log=16), _zstd(1, hash_log=16), True),
+    "zstd 1, min match 5": (_zstd(1, min_match=5), _zstd(1, min_match=5), True),
+    "lz4 both": (_LZ4[0], _LZ4[0], True),
+    "png colour, zstd 1 depth": ("png", _zstd(1), True),
+    "zstd 1 colour, rvl depth": (_zstd(1), rvl.compress, False),
+    "zstd 1 colour, jpeg-xl depth": (_zstd(1), "jxl", False),
+}
+#: the writer's budget for one 848x480 frame: CPU ms, and bytes against format 1's
+WRITER_MS, WRITER_BYTES_RATIO = 5.0, 0.75
+
+
+def _frame_encoder(codec, image):
+    if codec == "png":
+        return lambda: png_bgr8(yuyv_to_bgr(image))  # a PNG holds the BGR image made of the YUYV
+    if codec == "jxl":
+        return lambda: _jxl(image)
+    data = np.ascontiguousarray(image).tobytes()
+    return lambda: codec(data)
+
+
+def _best_ms(run, repeat):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = run()
+        times.append(time.perf_counter() - t)
+    return min(times) * 1e3, len(out)
+
+
+def frame_table(frames, repeat):
+    """Each way to write a frame's two images, against the writer's CPU and byte budget.
+
+    The ms are encode time plus sha256 of the images' bytes (the hash chain, format 2); format 1's
+    bytes are base64 inside JSON in a zstd-3 chunk, of the BGR image the tracker saw and of the depth.
+    Minimum over the repeats, so that the load of this machine weighs least."""
+    yuyv = [bgr_to_yuyv(c) for c, _ in frames]
+    depth = [d for _, d in frames]
+    fmt1 = np.mean([len(_BASE64_ZSTD3[0](yuyv_to_bgr(y).tobytes())) + len(_BASE64_ZSTD3[0](d.tobytes()))
+                    for y, d in zip(yuyv, depth)])
+    hash_ms = np.mean([_best_ms(lambda: (hashlib.sha256(y.tobytes()).digest(), hashlib.sha256(d.tobytes()).digest()),
+                                repeat)[0] for y, d in zip(yuyv, depth)])
+    print(f"\none frame's colour (yuyv) and depth (z16), synthetic cell 848x480, {len(frames)} frames: format 1 "
+          f"{fmt1 / 1e3:.0f} kB a frame; the writer's budget: {WRITER_MS:g} ms of CPU, "
+          f"{WRITER_BYTES_RATIO:g}x format 1 = {WRITER_BYTES_RATIO * fmt1 / 1e3:.0f} kB; sha256 of both images "
+          f"{hash_ms:.2f} ms, counted in every row")
+    print(f"  {'colour, depth':30s} {'ms':>6s} {'kB':>6s} {'x fmt 1':>8s}  {'ms ok':5s} {'kB ok':5s} foxglove shows both")
+    for name, (colour, dep, foxglove) in FRAME_CODECS.items():
+        results = [(_best_ms(_frame_encoder(colour, y), repeat), _best_ms(_frame_encoder(dep, d), repeat))
+                   for y, d in zip(yuyv, depth)]
+        ms = hash_ms + np.mean([c[0] + z[0] for c, z in results])
+        size = np.mean([c[1] + z[1] for c, z in results])
+        print(f"  {name:30s} {ms:6.2f} {size / 1e3:6.0f} {size / fmt1:8.3f}  {'yes' if ms <= WRITER_MS else 'no':5s} "
+              f"{'yes' if size <= WRITER_BYTES_RATIO * fmt1 else 'no':5s} {'yes' if foxglove else 'no'}")
+
+
 def measure(codec, images, repeat):
     encode, decode = codec
     enc, dec, sizes, exact = [], [], [], True
@@ -189,6 +261,7 @@ def main() -> int:
     table("colour yuyv, real D435 frame 640x480", BYTES, [bgr_to_yuyv(real_colour(640, 480))],
           args.repeat * args.frames)
     table("depth z16, synthetic cell 848x480 (D435i noise model)", DEPTH, [d for _, d in frames], args.repeat)
+    frame_table(frames, args.repeat)
     return 0
 
 
