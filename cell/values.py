@@ -79,7 +79,13 @@ class Frame:
 
 @dataclass(frozen=True)
 class GripperReply:
-    """One answer to GRIPPERS (`command = 0`): both grip points in the base frame."""
+    """One answer to GRIPPERS (`command = 0`): both grip points in the base frame.
+
+    `right_tangent_base`, `left_tangent_base`: the DLO's direction where each gripper holds
+    it (unit vectors, base frame, both pointing from the right gripper towards the left one),
+    where the source of the reply knows the grippers' orientation; None where it does not
+    (the GRIPPERS reply of the RAPID link carries positions only).
+    """
 
     right_base_m: np.ndarray  # (3,)
     left_base_m: np.ndarray  # (3,)
@@ -87,6 +93,8 @@ class GripperReply:
     status: int
     rtt_ms: float
     t_monotonic_s: float = 0.0
+    right_tangent_base: np.ndarray | None = None  # (3,) unit
+    left_tangent_base: np.ndarray | None = None  # (3,) unit
 
 
 @dataclass(frozen=True)

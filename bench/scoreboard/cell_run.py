@@ -14,6 +14,7 @@ robot's residual error by the robot seed: two runs give the same bytes.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -25,6 +26,7 @@ from cell.job import Job
 from cell.rapid.protocol import Phase, m_to_um, um_to_m
 from cell.rapid.simulator import RobotSimulator
 from cell.rapid.trajectory import Trajectory
+from cell.rotations import rotation_from_vector
 from cell.sim import SimScene
 from cell.values import Calibration, Frame, GripperReply
 
@@ -37,12 +39,24 @@ def run_length_s(job: Job) -> float:
     return Trajectory(job).duration_s + job.motion.hold_s
 
 
+#: how far the DLO's direction where a gripper holds it may lie from the gripper's own axis
+#: (a cable seated a little askew in the fingers), fixed for each gripper in a run
+GRASP_ERROR_DEG = 3.0
+
+
 @dataclass(frozen=True)
 class CellFrame:
     t_s: float  # path time
     frame: Frame
     reply: GripperReply
     truth_base_m: np.ndarray  # (N, 3) the true centreline between the grippers, base frame
+    #: the DLO's direction at the right and the left grip point from the grippers' reported
+    #: orientation (unit vectors, base frame, right to left): what a reply with orientation would add
+    tangents_base: tuple[np.ndarray, np.ndarray] = (None, None)
+
+    def reply_with_tangents(self) -> GripperReply:
+        return dataclasses.replace(self.reply, right_tangent_base=self.tangents_base[0],
+                                   left_tangent_base=self.tangents_base[1])
 
 
 class CellRun:
@@ -59,6 +73,11 @@ class CellRun:
         self.run_s = run_length_s(job)
         self.times_s = np.linspace(0.0, self.run_s, frames)
         self.index_offset = index_offset
+        # each gripper's grasp error: the DLO's direction in the tool frame, the tool's x axis turned
+        # by GRASP_ERROR_DEG about an axis across it, in a direction of its own
+        rng = np.random.default_rng((job.scene.seed if robot_seed is None else robot_seed) + 7)
+        self._grasp_tool = [rotation_from_vector(np.radians(GRASP_ERROR_DEG) * np.array([0.0, np.cos(a), np.sin(a)]))
+                            @ np.array([1.0, 0.0, 0.0]) for a in rng.uniform(0.0, 2.0 * np.pi, 2)]
         self.scene = SimScene(job)
         p = self.scene.profile
         self.geometry = CameraGeometry(p.color_intrinsics, p.depth_intrinsics, p.depth_to_color, p.depth_scale_m)
@@ -89,6 +108,13 @@ class CellRun:
         phase = Phase.MOVING if t_s < self.robot.trajectory.duration_s else Phase.FINISHED
         return GripperReply(on_wire[0], on_wire[1], int(phase), 0, 0.0, t_s)
 
+    def tangents(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The DLO's direction at each grip point at path time t, from the orientation the robot
+        reports (its TCP's, without its residual error): the grip frame's x axis lies along the
+        DLO (cell/sim/poses.py), turned by each gripper's grasp error (GRASP_ERROR_DEG)."""
+        tcp = self.robot.trajectory.tcp_poses_base(t_s)
+        return tcp[0][:3, :3] @ self._grasp_tool[0], tcp[1][:3, :3] @ self._grasp_tool[1]
+
     def frames(self) -> Iterator[CellFrame]:
         self.scene.reset()
         truths: dict[int, np.ndarray] = {}
@@ -97,7 +123,7 @@ class CellRun:
         try:
             for k, t in enumerate(self.times_s):
                 frame = camera.next_frame()
-                yield CellFrame(float(t), frame, self.reply(float(t)), truths.pop(k))
+                yield CellFrame(float(t), frame, self.reply(float(t)), truths.pop(k), self.tangents(float(t)))
         finally:
             camera.stop()
 

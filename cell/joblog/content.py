@@ -115,7 +115,14 @@ def encode_gripper(reply: GripperReply, frame_index: int) -> dict[str, Any]:
         "status": int(reply.status),
         "rtt_ms": encode_float(reply.rtt_ms),
         "t_monotonic_s": encode_float(reply.t_monotonic_s),
+        # only where the reply has them: a log of replies without directions reads as before
+        **{name: encode_array(np.asarray(value, dtype=np.float64))
+           for name in _TANGENTS if (value := getattr(reply, name)) is not None},
     }
+
+
+#: the optional fields of a gripper reply: the DLO's directions at the grip points
+_TANGENTS = ("right_tangent_base", "left_tangent_base")
 
 
 def decode_gripper(fields: Fields) -> tuple[int, GripperReply]:
@@ -128,6 +135,7 @@ def decode_gripper(fields: Fields) -> tuple[int, GripperReply]:
         status=fields.int("status"),
         rtt_ms=fields.float("rtt_ms"),
         t_monotonic_s=fields.float("t_monotonic_s"),
+        **{name: fields.array(name, (3,)) for name in _TANGENTS if name in fields.value},
     )
     return frame_index, reply
 

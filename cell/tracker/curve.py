@@ -19,9 +19,15 @@ banded linear solves (one for x and y, one for z) that balance
     bending               curve_bending / s0^2 (v / l)^3 sum_k |y_k-1 - 2 y_k + y_k+1|^2
     length                curve_stretch / s0^2 * sum_k |(y_k+1 - y_k) - l t_k|^2
     the grip points       |y_0 - g_right|^2 / grip_sigma^2, |y_K-1 - g_left|^2 / grip_sigma^2
+    the clamps (if known) curve_clamp x bending's weight x (|y_1 - y_0 - l0 t_right|^2 + |y_K-1 - y_K-2 - l0 t_left|^2)
     gravity (cold start)  - SAG_M / s0^2 sum_k y_k . down
 
-where l is the held length over the links (the rest length, grown by up to REST_GAIN_MAX
+where t_right, t_left are the DLO's directions at the grip points where the gripper reply
+gives them (a gripper holds the DLO along its own axis: without them each end leaves its grip
+point as straight as bending lets it, the natural end of a spline, while the DLO arches out
+of the grip; with them the ghost node y_-1 = y_0 - l0 t_right of a clamped rod makes the
+bending term hold the end's direction), l0 the links' share of the held length,
+l is the held length over the links (the rest length, grown by up to REST_GAIN_MAX
 where bending holds the chain shorter), t_k the link's direction at the last step (the
 length term made linear), v the voxel size and s0 the noise floor (a third of a voxel). sigma shrinks from
 the start's misfit to that floor. Nodes no point is assigned to (a hand, an arm, a box of
@@ -63,6 +69,11 @@ DEPTH_WEIGHT = 0.1
 #: length by held / current, so that the chain settles at the held length. Beyond about 1.1
 #: the unseen bottom of the loop sagged away from the camera instead (19 mm off)
 REST_GAIN_MAX = 1.08
+#: the stretch at each end whose direction the clamp term holds, in proportion to how much of it
+#: no cloud point is near: a seen end follows its points (the reported direction carries the
+#: grasp's few degrees of error; held where seen, it bent the loop's and the S's ends, 0.4 mm more
+#: mean under a hand), a hidden one (an arm over it, the grippers' housings) the gripper's axis
+CLAMP_REACH_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -125,10 +136,12 @@ def _difference(k: int, order: int) -> np.ndarray:
 
 
 def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, left_cam_m, params,
-             length_m: float | None, steps: int, down_cam=None) -> tuple[np.ndarray, int]:
+             length_m: float | None, steps: int, down_cam=None, tangents_cam=(None, None)) -> tuple[np.ndarray, int]:
     """EM registration of the chain `start_cam_m` (K, 3) onto the points; returns the nodes
     and the steps taken. `length_m` None: the links keep the chain's own length. `down_cam`:
-    gravity's direction in the camera frame (unit vector), if known."""
+    gravity's direction in the camera frame (unit vector), if known. `tangents_cam`: the DLO's
+    direction at the right and at the left grip point (unit vectors, right to left), each
+    None where it is not known."""
     w = np.array([1.0, 1.0, np.sqrt(DEPTH_WEIGHT)])
     x = np.asarray(points_cam_m, float).reshape(-1, 3) * w
     y = np.asarray(start_cam_m, float).copy()
@@ -150,6 +163,8 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         if grip is not None:
             fixed[index, index] += grip_w
             target[index] += grip_w * np.asarray(grip, float)
+    _add_clamps(fixed, target, tangents_cam, bending * params.curve_clamp, link0_m,
+                _unseen_ends(x, y * w, params.voxel_size_m, link0_m))
     diagonal = np.arange(k) * (k + 1)
     xx = np.einsum("md,md->m", x, x)
     # CPD's outlier term for sigma^3, with the uniform density over the cloud's bounding box
@@ -196,6 +211,35 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     return y, taken
 
 
+def _unseen_ends(x: np.ndarray, y: np.ndarray, voxel_m: float, link_m: float) -> tuple[float, float]:
+    """The share of the chain's first and last CLAMP_REACH_M without a cloud point within two voxels."""
+    k = len(y)
+    n = int(min(max(np.ceil(CLAMP_REACH_M / max(link_m, 1e-6)), 1), k))
+    if len(x) == 0:
+        return 1.0, 1.0
+    near = squared_distances(x, y).min(axis=0) <= (2.0 * voxel_m) ** 2
+    return 1.0 - float(near[:n].mean()), 1.0 - float(near[k - n:].mean())
+
+
+def _add_clamps(fixed: np.ndarray, target: np.ndarray, tangents_cam, weight: float, link_m: float,
+                unseen=(1.0, 1.0)) -> None:
+    """weight |y_j - y_i - link t|^2 for each end link (i, j) whose direction t is known."""
+    k = len(fixed)
+    if weight <= 0 or k < 2:
+        return
+    for (i, j), tangent, share in zip(((0, 1), (k - 2, k - 1)), tangents_cam, unseen):
+        if tangent is None:
+            continue
+        weight_end = weight * share
+        pull = (weight_end * link_m) * np.asarray(tangent, float)
+        fixed[i, i] += weight_end
+        fixed[j, j] += weight_end
+        fixed[i, j] -= weight_end
+        fixed[j, i] -= weight_end
+        target[i] -= pull
+        target[j] += pull
+
+
 def median(values: np.ndarray) -> float:
     """float(np.median(values)) of a 1-D array without NaN, by one partition: np.median's
     checks and dispatch took four times as long on a frame's hundred values."""
@@ -230,12 +274,12 @@ def explained_fraction(points_cam_m: np.ndarray, nodes_cam_m: np.ndarray, radius
 
 
 def fit_chain(points_cam_m: np.ndarray, right_cam_m, left_cam_m, expected_cam_m: np.ndarray | None, params,
-              length_m: float | None, down_cam=None) -> CurveFit:
+              length_m: float | None, down_cam=None, tangents_cam=(None, None)) -> CurveFit:
     """The chain through the cloud from the right grip point to the left one: warm-started
     from `expected_cam_m` (the last shape moved with the grippers) when there is one, and
     from the spanning tree when there is none or the warm start explains the cloud poorly.
     `down_cam`: gravity's direction in the camera frame, if known: the cold start hangs
-    its unseen stretches along it (`SAG_M`)."""
+    its unseen stretches along it (`SAG_M`). `tangents_cam`: as for `register`."""
     k = params.curve_nodes
     radius = 2.0 * params.voxel_size_m
     if len(points_cam_m) == 0:
@@ -247,7 +291,7 @@ def fit_chain(points_cam_m: np.ndarray, right_cam_m, left_cam_m, expected_cam_m:
     tries = []
     if expected_cam_m is not None:
         nodes, steps = register(points_cam_m, resample(expected_cam_m, k), right_cam_m, left_cam_m, params, length_m,
-                                WARM_STEPS)
+                                WARM_STEPS, tangents_cam=tangents_cam)
         tries.append(CurveFit(nodes, arc_length_m(nodes), "last shape", steps,
                               explained_fraction(points_cam_m, nodes, radius)))
     if not tries or tries[0].explained < 0.5:
@@ -258,7 +302,7 @@ def fit_chain(points_cam_m: np.ndarray, right_cam_m, left_cam_m, expected_cam_m:
             # would draw the chain's end along it, one captured point after the next
             near = squared_distances(points_cam_m, start).min(axis=1) <= radius * radius
             nodes, steps = register(points_cam_m[near], start, right_cam_m, left_cam_m, params, length_m,
-                                    COLD_STEPS, down_cam)
+                                    COLD_STEPS, down_cam, tangents_cam)
             tries.append(CurveFit(nodes, arc_length_m(nodes), "spanning tree", steps,
                                   explained_fraction(points_cam_m, nodes, radius)))
     return max(tries, key=lambda t: t.explained)

@@ -119,6 +119,9 @@ class TrackerParams:
                                 doc="curve: weight of the bending energy against the cloud (higher: smoother)")
     curve_stretch: float = spec(10.0, ge=0, le=1e6, doc="curve: weight holding each link at its share of the length")
     grip_sigma_m: float = spec(0.003, gt=0, le=0.1, doc="curve: uncertainty of a measured grip point (m, 1 sigma)")
+    curve_clamp: float = spec(3.0, ge=0, le=1e6,
+                              doc="curve: how firmly each end leaves its grip point along the DLO's direction there, "
+                                  "where the gripper reply gives it (times curve_bending; 0: ignore the directions)")
 
     def __post_init__(self):
         defaults = PRESETS.get(self.preset)

@@ -183,7 +183,7 @@ class Tracker:
             notes += f"; depth band {band_m[0]:.3f}..{band_m[1]:.3f} m from {source}"
         crop = MaskCrop(seg.roi, seg.contour_mask, image_shape)
         return _Prepared(counts, watch, grips_cam, inliers, notes, crop, None, p.gate == "tube" and expected is None,
-                         expected, ungated, tube)
+                         expected, ungated, tube, _gripper_tangents_cam(grippers, self.base_to_cam))
 
     def _gate(self, centres, expected, grips_cam, counts):
         """The voxel centres inside the tube around the expected shape (the tube gate)."""
@@ -313,28 +313,31 @@ class Tracker:
         if len(inliers) == 0 and (right is None or left is None):
             return "no cloud points and not both grip points"
         length = p.held_length_m
-        chain = fit_chain(inliers, right, left, prepared.expected, p, length, self._down_cam)
+        tangents = prepared.tangents_cam
+        chain = fit_chain(inliers, right, left, prepared.expected, p, length, self._down_cam, tangents)
         if length is None and self._seen_length_m is not None and chain.length_m < 0.95 * self._seen_length_m \
                 and longest_unseen_m(chain.nodes_cam_m, inliers, p.voxel_size_m) > 2 * p.voxel_size_m:
             # no held length given: a stretch hidden now is bridged with the length last seen whole
             length = self._seen_length_m
-            chain = fit_chain(inliers, right, left, chain.nodes_cam_m, p, length, self._down_cam)
+            chain = fit_chain(inliers, right, left, chain.nodes_cam_m, p, length, self._down_cam, tangents)
         trimmed, start = "", chain.start
         if prepared.trim and status == TRACKED:
             near = in_tube(inliers, chain.nodes_cam_m, p.gate_radius_m)
             if p.min_cloud_points <= near.sum() < len(inliers):
                 counts["fit_pts"] = int(near.sum()) + counts["gripper_pts"]
                 trimmed = f"{int(near.sum())} of them within {p.gate_radius_m * 1e3:g} mm of a first fit: refitted, "
-                chain = fit_chain(inliers[near], right, left, chain.nodes_cam_m, p, length, self._down_cam)
+                chain = fit_chain(inliers[near], right, left, chain.nodes_cam_m, p, length, self._down_cam, tangents)
         if prepared.ungated is not None and status == TRACKED:
-            fresh = fit_chain(prepared.ungated, right, left, None, p, length, self._down_cam)
+            fresh = fit_chain(prepared.ungated, right, left, None, p, length, self._down_cam, tangents)
             if _fresh_is_better(fresh, chain, prepared.ungated, inliers, length or chain.length_m,
                                 2.0 * p.voxel_size_m):
                 chain, start = fresh, f"{fresh.start} of the whole cloud (the tube kept too little of it)"
         held = "" if length is None else f" (held {length * 1e3:.0f} mm" + (")" if p.held_length_m else ", as last seen)")
+        clamped = [name for name, t in zip(("right", "left"), tangents) if t is not None] if p.curve_clamp > 0 else []
+        clamps = f", {' and '.join(clamped)} end along the gripper's direction" if clamped else ""
         return _Model(resample(chain.nodes_cam_m, p.samples), _NO_COEFFS, _NO_COEFFS, np.eye(4), float("nan"),
                       float("nan"), f"{trimmed}curve of {len(chain.nodes_cam_m)} nodes from the {start}, "
-                                    f"{chain.steps} steps, {chain.length_m * 1e3:.0f} mm long{held}")
+                                    f"{chain.steps} steps, {chain.length_m * 1e3:.0f} mm long{held}{clamps}")
 
     def _lost(self, frame, counts, watch, message) -> Shape:
         zeros = np.zeros(self.params.degree + 1)
@@ -398,6 +401,7 @@ class _Prepared:
     expected: np.ndarray | None = None  # the last shape moved with the grippers, camera frame
     ungated: np.ndarray | None = None  # the inliers without the tube gate, where it left much out (curve)
     tube: tuple[np.ndarray, float] | None = None  # the gate's expected curve (camera, m) and radius (m)
+    tangents_cam: tuple = (None, None)  # the DLO's directions at the grip points, where the reply gives them
 
 
 @dataclass(frozen=True)
@@ -436,6 +440,21 @@ def _gripper_positions(grippers: GripperReply):
             p = np.full(1, np.nan)
         out.append(p if p.shape == (3,) and np.isfinite(p).all() else None)
     return out
+
+
+def _gripper_tangents_cam(grippers: GripperReply, base_to_cam: np.ndarray) -> tuple:
+    """(right, left) DLO directions at the grip points in the camera frame (unit vectors); None
+    where the reply gives none or one that is not a finite, non-zero 3-vector."""
+    out = []
+    for name in ("right_tangent_base", "left_tangent_base"):
+        t = getattr(grippers, name, None)
+        try:
+            t = None if t is None else np.asarray(t, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            t = None
+        norm = float(np.linalg.norm(t)) if t is not None and t.shape == (3,) and np.isfinite(t).all() else 0.0
+        out.append(base_to_cam[:3, :3] @ (t / norm) if norm > 1e-9 else None)
+    return tuple(out)
 
 
 def _fresh_is_better(fresh, warm, cloud_cam_m, tube_cam_m, length_m: float, cap_m: float) -> bool:

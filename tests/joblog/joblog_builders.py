@@ -42,11 +42,18 @@ def make_frame(index: int, height: int = 48, width: int = 64, yuyv: bool = False
 
 
 def make_reply(index: int) -> GripperReply:
-    """Grip points near the ends of `make_shape`'s curve, a few millimetres off."""
+    """Grip points near the ends of `make_shape`'s curve, a few millimetres off; every other
+    reply carries the DLO's directions at the grip points, as one from a robot reporting its
+    grippers' orientation would."""
     rng = np.random.default_rng(1000 + index)
     right, left = shape_points_base(index, 2) + rng.normal(size=(2, 3)) * 0.003
-    return GripperReply(right, left, phase=2, status=0, rtt_ms=float(rng.uniform(0.5, 4.0)),
-                        t_monotonic_s=123.456 + index / 30)
+    tangents = rng.normal(size=(2, 3))
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    reply = GripperReply(right, left, phase=2, status=0, rtt_ms=float(rng.uniform(0.5, 4.0)),
+                         t_monotonic_s=123.456 + index / 30)
+    if index % 2:
+        reply = replace(reply, right_tangent_base=tangents[0], left_tangent_base=tangents[1])
+    return reply
 
 
 def shape_points_base(index: int, n: int) -> np.ndarray:

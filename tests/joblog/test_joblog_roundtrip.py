@@ -70,6 +70,10 @@ def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: i
     for index, (reply, shape) in enumerate(zip(written.replies, written.shapes)):
         assert same_array(log.grippers[index].right_base_m, reply.right_base_m)
         assert same_float(log.grippers[index].rtt_ms, reply.rtt_ms) and log.grippers[index].phase == reply.phase
+        for name in ("right_tangent_base", "left_tangent_base"):  # where the reply has them, and only there
+            read_tangent, wrote_tangent = getattr(log.grippers[index], name), getattr(reply, name)
+            assert (read_tangent is None) == (wrote_tangent is None) == (index % 2 == 0), (index, name)
+            assert wrote_tangent is None or same_array(read_tangent, wrote_tangent)
         assert_same_shape(log.shapes[index], shape)
     assert [(t.source, t.dest, t.trigger) for t in log.transitions] == [("idle", "calibrating", "start"),
                                                                         ("calibrating", "tracking", "calibrated")]

@@ -143,6 +143,89 @@ def test_a_tight_loop_under_a_hand_keeps_its_held_length(monkeypatch):
     assert worst < 0.0025 and worst_fixed > worst + 0.0003, out
 
 
+def _turned(direction, degrees, seed):
+    """`direction` turned by `degrees` about an axis across it, of random bearing."""
+    rng = np.random.default_rng(seed)
+    across = np.cross(direction, rng.normal(size=3))
+    across /= np.linalg.norm(across)
+    angle = np.radians(degrees)
+    return np.cos(angle) * direction + np.sin(angle) * across
+
+
+def _end_directions(truth):
+    return [(truth[1] - truth[0]) / np.linalg.norm(truth[1] - truth[0]),
+            (truth[-1] - truth[-2]) / np.linalg.norm(truth[-1] - truth[-2])]
+
+
+def _held_rod(angle_deg: float) -> np.ndarray:
+    """DLO7's shape by the rod model (cell/sim/rod.py), 40 cm of it held by clamps 30 cm apart
+    whose axes both lean `angle_deg` out of the grip line, in the plane across the camera's view."""
+    from cell.dlos import CATALOGUE
+    from cell.sim.rod import solve_rod
+
+    clamps = []
+    for y, side in ((-0.15, 1.0), (0.15, -1.0)):
+        x = np.array([side * np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg)), 0.0])
+        pose = np.eye(4)
+        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross([0.0, 0.0, 1.0], x), [0.0, 0.0, 1.0], (0, y, 0.45)
+        clamps.append(pose)
+    return resample(solve_rod(CATALOGUE["DLO7"], 0.40, *clamps).centreline_base_m, 400)
+
+
+def test_a_hidden_end_leaves_its_grip_along_the_grippers_direction():
+    """The grippers turn from 40 to 60 degrees out of the grip line while an arm hides the
+    right 30 % of the DLO (the rod model's shapes, tracked from the last one): without the
+    grippers' directions the chain leaves the right grip point as straight as bending lets it
+    (a spline's natural end) and cuts under the arch the DLO makes out of the grip; with them,
+    3 degrees off as a grasp is, it follows the arch."""
+    truth, before = _held_rod(60.0), _held_rod(40.0)
+    s = np.linspace(0.0, 1.0, len(truth))
+    rng = np.random.default_rng(4)
+    seen = truth[s > 0.3][::5]
+    seen = seen + rng.normal(0.0, 1.0, seen.shape) * [0.0007, 0.0007, 0.002]
+    length = np.linalg.norm(np.diff(truth, axis=0), axis=1).sum()
+    tangents = [_turned(t, 3.0, seed) for seed, t in enumerate(_end_directions(truth))]
+    worst = {}
+    for name, given in (("directions", tangents), ("none", (None, None))):
+        chain = resample(before, 40)
+        for _ in range(5):
+            chain, _ = register(seen, chain, truth[0], truth[-1], curve_params(), length, 10, tangents_cam=given)
+        worst[name] = ts.distance_to_polyline(truth[s < 0.3], chain).max()
+    assert worst["directions"] < 0.002 and worst["none"] > worst["directions"] + 0.003, worst
+
+
+def test_a_seen_end_follows_its_points_not_a_wrong_direction():
+    """Where the cloud covers an end, the clamp term fades (CLAMP_REACH_M): a direction 25
+    degrees off, as a DLO slipped in the fingers would give, leaves the seen chain where its
+    points are."""
+    truth = ts.dlo_axis("quadratic", right=(0.0, -0.2, 0.45), left=(0.0, 0.2, 0.45), bow_m=0.06, sag_m=0.0, n=400)
+    rng = np.random.default_rng(6)
+    seen = truth[::5] + rng.normal(0.0, 1.0, truth[::5].shape) * [0.0007, 0.0007, 0.002]
+    length = np.linalg.norm(np.diff(truth, axis=0), axis=1).sum()
+    start = resample(truth, 40)
+    wrong = [_turned(t, 25.0, seed) for seed, t in enumerate(_end_directions(truth))]
+    chains = {name: register(seen, start, truth[0], truth[-1], curve_params(), length, 30, tangents_cam=given)[0]
+              for name, given in (("wrong", wrong), ("none", (None, None)))}
+    assert np.abs(chains["wrong"] - chains["none"]).max() < 0.0005
+    assert ts.distance_to_polyline(chains["wrong"], truth).max() < 0.0025
+
+
+def test_the_reply_directions_reach_the_chain_in_the_camera_frame():
+    """The tracker turns the reply's directions (base frame) into the camera's and refuses what
+    is not a direction: a zero or non-finite vector counts as none."""
+    from cell.tracker.pipeline import _gripper_tangents_cam
+
+    base_to_cam = np.eye(4)
+    base_to_cam[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    reply = dataclasses.replace(ts.render(ts.d435_rig(), ts.standard_scene(), 0)[1],
+                                right_tangent_base=np.array([2.0, 0.0, 0.0]),
+                                left_tangent_base=np.array([np.nan, 1.0, 0.0]))
+    right, left = _gripper_tangents_cam(reply, base_to_cam)
+    assert np.allclose(right, [0.0, 1.0, 0.0]) and left is None
+    zero = dataclasses.replace(reply, right_tangent_base=np.zeros(3), left_tangent_base="up")
+    assert _gripper_tangents_cam(zero, base_to_cam) == (None, None)
+
+
 def test_a_hidden_stretch_hangs_under_gravity_from_the_spanning_tree(monkeypatch):
     """A DLO sagging 4 cm over a 50 cm span (a tilted camera: gravity is not its z), its
     middle 35 % unseen (a translucent hose's depth holes), from the spanning tree's start,
