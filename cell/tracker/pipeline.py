@@ -432,14 +432,7 @@ def reference_masks(pairs: Iterable[tuple[Frame, GripperReply]], params: Tracker
 
 def _gripper_positions(grippers: GripperReply):
     """(right, left) grip points in the base frame; None where the reply has no finite one."""
-    out = []
-    for name in ("right_base_m", "left_base_m"):
-        try:
-            p = np.asarray(getattr(grippers, name), dtype=float).reshape(-1)
-        except (TypeError, ValueError, AttributeError):
-            p = np.full(1, np.nan)
-        out.append(p if p.shape == (3,) and np.isfinite(p).all() else None)
-    return out
+    return [_finite_vector(grippers, name) for name in ("right_base_m", "left_base_m")]
 
 
 def _gripper_tangents_cam(grippers: GripperReply, base_to_cam: np.ndarray) -> tuple:
@@ -447,14 +440,20 @@ def _gripper_tangents_cam(grippers: GripperReply, base_to_cam: np.ndarray) -> tu
     where the reply gives none or one that is not a finite, non-zero 3-vector."""
     out = []
     for name in ("right_tangent_base", "left_tangent_base"):
-        t = getattr(grippers, name, None)
-        try:
-            t = None if t is None else np.asarray(t, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            t = None
-        norm = float(np.linalg.norm(t)) if t is not None and t.shape == (3,) and np.isfinite(t).all() else 0.0
+        t = _finite_vector(grippers, name)
+        norm = 0.0 if t is None else float(np.linalg.norm(t))
         out.append(base_to_cam[:3, :3] @ (t / norm) if norm > 1e-9 else None)
     return tuple(out)
+
+
+def _finite_vector(grippers: GripperReply, name: str) -> np.ndarray | None:
+    """The reply's field `name` as a (3,) float array; None where it is missing, not three
+    numbers or not finite."""
+    try:
+        v = np.asarray(getattr(grippers, name, None), dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    return v if v.shape == (3,) and np.isfinite(v).all() else None
 
 
 def _fresh_is_better(fresh, warm, cloud_cam_m, tube_cam_m, length_m: float, cap_m: float) -> bool:
