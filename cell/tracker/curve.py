@@ -163,8 +163,10 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         if grip is not None:
             fixed[index, index] += grip_w
             target[index] += grip_w * np.asarray(grip, float)
-    _add_clamps(fixed, target, tangents_cam, bending * params.curve_clamp, link0_m,
-                _unseen_ends(x, y * w, params.voxel_size_m, link0_m))
+    if params.curve_clamp > 0 and any(t is not None for t in tangents_cam):
+        # only then: the replies of the RAPID link carry no directions, and a frame should not pay for them
+        _add_clamps(fixed, target, tangents_cam, bending * params.curve_clamp, link0_m,
+                    _unseen_ends(x, y * w, params.voxel_size_m, link0_m))
     diagonal = np.arange(k) * (k + 1)
     xx = np.einsum("md,md->m", x, x)
     # CPD's outlier term for sigma^3, with the uniform density over the cloud's bounding box
@@ -225,7 +227,7 @@ def _add_clamps(fixed: np.ndarray, target: np.ndarray, tangents_cam, weight: flo
                 unseen=(1.0, 1.0)) -> None:
     """weight |y_j - y_i - link t|^2 for each end link (i, j) whose direction t is known."""
     k = len(fixed)
-    if weight <= 0 or k < 2:
+    if k < 2:
         return
     for (i, j), tangent, share in zip(((0, 1), (k - 2, k - 1)), tangents_cam, unseen):
         if tangent is None:
