@@ -10,6 +10,14 @@ a `MARGIN` for its fringe) of such a core pixel, the morphological opening of th
 mask rebuilt from its core; the DLO's own stretches leading into it stay, and the
 stretch it hides is bridged as any hidden stretch is.
 
+The object is measured whole: on the colour mask of every pixel, whatever its depth,
+closed as the band's mask is. The band cuts an object that rises out of it (a box
+resting on the DLO, its top nearer than the band's near limit) or that the depth sees
+through (a box of a translucent hose's material), and leaves in the contour mask a
+stretch of it narrower than a blob, along its edge, where the curve was drawn. A pixel
+without a depth in the band's reach is taken at the band's near limit: such an object is
+a blob only where it would be one that near, its narrowest.
+
 `BLOB_WIDTH` is the larger of `BLOB_DIAMETERS` DLO diameters and `BLOB_MIN_WIDTH_M`:
 two strands side by side, with the closing's gap between them filled, stay below
 both (a 4 mm DLO's two strands and a 6 mm gap: 14 mm); the scoreboard's box
@@ -37,12 +45,15 @@ def blob_width_m(diameter_m: float) -> float:
     return max(BLOB_DIAMETERS * diameter_m, BLOB_MIN_WIDTH_M)
 
 
-def blob_mask(contour_mask: np.ndarray, roi: Roi, band: BandImage, fx_px: float, depth_scale_m: float,
-              diameter_m: float) -> np.ndarray | None:
+def blob_mask(contour_mask: np.ndarray, colour: np.ndarray, roi: Roi, band: BandImage, near_raw: int,
+              fx_px: float, depth_scale_m: float, diameter_m: float) -> np.ndarray | None:
     """The pixels (over `roi`, uint8 255) of the contour mask that belong to blobs, or None when there is none.
 
-    `band` gives each colour pixel's depth (raw units, 0: none); `fx_px` is the colour camera's focal
-    length in pixels, so that a pixel's distance to the mask's edge, d_px * z / fx, is in metres.
+    `colour` (over `roi`): the pixels of the DLO's colour whatever their depth, closed, with the
+    contour mask (see the module doc). `band` gives each colour pixel's depth (raw units, 0: none or
+    beyond the band); a pixel without one is taken at the band's near limit `near_raw`. `fx_px` is
+    the colour camera's focal length in pixels, so that a pixel's distance to the mask's edge,
+    d_px * z / fx, is in metres.
     """
     if contour_mask.size == 0 or band.roi.empty:
         return None
@@ -54,15 +65,18 @@ def blob_mask(contour_mask: np.ndarray, roi: Roi, band: BandImage, fx_px: float,
     # edge, so the square of half side h <= that / sqrt(2) round it is all mask; where an erosion
     # by that square (separable, a tenth of the distance transform's time) leaves nothing, no pixel is one
     h = int(half_m * fx_px / far_m / np.sqrt(2.0))
-    if h >= 1 and not cv2.erode(contour_mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
+    if h >= 1 and not cv2.erode(colour, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
         return None
-    inside_px = cv2.distanceTransform(contour_mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    z_m = placed(band.depth_raw, band.roi, roi) * np.float32(depth_scale_m)
-    # d_px * z / fx > half: a pixel without depth (z 0) is never a core pixel
+    inside_px = cv2.distanceTransform(colour, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    z_raw = placed(band.depth_raw, band.roi, roi)
+    z_m = np.where(z_raw == 0, np.uint16(near_raw), z_raw) * np.float32(depth_scale_m)
+    # d_px * z / fx > half; the near limit makes a pixel without depth a core pixel only where an
+    # object that near would be wider than a blob there
     core = inside_px * z_m > np.float32(half_m * fx_px)
     if not core.any():
         return None
-    # the disc of each core pixel at the core's own depth: the opening of the mask with that disc
+    # the disc of each core pixel at the core's own depth: the opening of the mask with that disc;
+    # only the contour mask's pixels of it are left out (the others are in no cloud)
     z_core_m = float(np.median(z_m[core]))
     radius_px = (half_m + MARGIN_M) * fx_px / z_core_m
     to_core_px = cv2.distanceTransform(np.where(core, np.uint8(0), np.uint8(255)), cv2.DIST_L2,

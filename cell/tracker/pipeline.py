@@ -37,7 +37,7 @@ from cell.heap import keep_freed_memory
 from cell.tracker.occlusion import MaskCrop, ReferenceMasks, StillClock, and_masks
 from cell.tracker.params import TrackerError, TrackerParams
 from cell.tracker.prior import MAX_TRAVEL_M, Prior, adaptive_band_m, in_tube
-from cell.tracker.segment import segment
+from cell.tracker.segment import closing, colour_mask, segment
 from cell.values import DEGRADED, LOST, TRACKED, Calibration, Frame, GripperReply, Shape, transform_points
 
 #: Shape.counts: pixels or points that survived each stage (-1: the stage did not run)
@@ -145,7 +145,8 @@ class Tracker:
         band_m = None
         if p.depth_band == "adaptive" and grips_cam[0] is not None and grips_cam[1] is not None:
             band_m = adaptive_band_m(expected, np.array(grips_cam), p.depth_band_m, p.band_margin_m)
-        band = band_image(frame, p.band_raw(frame.depth_scale_m, band_m), p.hole_filling)
+        band_raw = p.band_raw(frame.depth_scale_m, band_m)
+        band = band_image(frame, band_raw, p.hole_filling)
         counts.update(band_px=band.band_px, mapped_px=band.mapped_px)
         watch.lap("camera")
 
@@ -155,7 +156,7 @@ class Tracker:
         watch.lap("segment")
 
         keep, ref_note = self._occlusion(seg, grips_base, grippers.t_monotonic_s, counts, image_shape)
-        keep, blob_note = self._without_blobs(seg, band, frame, keep)
+        keep, blob_note = self._without_blobs(seg, band, band_raw[0], frame, keep)
         watch.lap("occlusion")
 
         u, v, raw = cloud_pixels(seg, band, keep)
@@ -226,13 +227,17 @@ class Tracker:
         counts.update(reference_frame=index, reference_px=int(np.count_nonzero(keep)))
         return keep, f"; ANDed with reference frame {index} ({distance * 1e3:.1f} mm away)"
 
-    def _without_blobs(self, seg, band, frame, keep):
-        """`keep` (None: the whole contour mask) less the blobs of the DLO's colour (cell.tracker.blobs)."""
+    def _without_blobs(self, seg, band, near_raw, frame, keep):
+        """`keep` (None: the whole contour mask) less the blobs of the DLO's colour (cell.tracker.blobs);
+        `near_raw`: the band's near limit."""
         p = self.params
         if p.blobs != "remove":
             return keep, ""
-        blob = blob_mask(seg.contour_mask, seg.roi, band, frame.color_intrinsics.fx, frame.depth_scale_m,
-                         p.dlo_diameter_m)
+        # closed as the band's colour mask was: shading leaves specks of another colour on a box
+        colour = closing(cv2.bitwise_or(seg.contour_mask, colour_mask(frame.color_bgr, seg.roi, p)),
+                         p.closing_kernel_px)
+        blob = blob_mask(seg.contour_mask, colour, seg.roi, band, near_raw, frame.color_intrinsics.fx,
+                         frame.depth_scale_m, p.dlo_diameter_m)
         if blob is None:
             return keep, ""
         free = cv2.bitwise_not(blob)

@@ -59,16 +59,20 @@ def segment(color_bgr: np.ndarray, band: BandImage, params: TrackerParams) -> Se
     else:
         roi = band.roi.grow(2 * params.closing_kernel_px + 2, width, height)
     if orange:
-        hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
-        mask = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
-        mask = np.where(placed(band.band, band.roi, roi) > 0, mask, np.uint8(255)).astype(np.uint8)
+        mask = np.where(placed(band.band, band.roi, roi) > 0, colour_mask(color_bgr, roi, params),
+                        np.uint8(255)).astype(np.uint8)
     else:
         mask = _colour_mask_in_band(color_bgr, band, roi, params)
-    kernel = np.ones((params.closing_kernel_px, params.closing_kernel_px), np.uint8)
-    closed = cv2.erode(cv2.dilate(mask, kernel), kernel)
+    closed = closing(mask, params.closing_kernel_px)
     contour_mask, kept, found = fill_long_contours(closed, params.contour_perimeter_ratio)
     return Segmentation(roi, mask, closed, contour_mask, cv2.countNonZero(mask), cv2.countNonZero(closed),
                         cv2.countNonZero(contour_mask), kept, found)
+
+
+def closing(mask: np.ndarray, kernel_px: int) -> np.ndarray:
+    """The thesis's closing (4.2.2): dilate, then erode, with a square kernel of side `kernel_px`."""
+    kernel = np.ones((kernel_px, kernel_px), np.uint8)
+    return cv2.erode(cv2.dilate(mask, kernel), kernel)
 
 
 def fill_long_contours(mask: np.ndarray, ratio: float):
@@ -85,6 +89,12 @@ def fill_long_contours(mask: np.ndarray, ratio: float):
     kept = [c for c, p in zip(contours, perimeters) if p >= ratio * longest]
     cv2.drawContours(out, kept, -1, 255, thickness=cv2.FILLED)
     return out, len(kept), len(contours)
+
+
+def colour_mask(color_bgr: np.ndarray, roi: Roi, params: TrackerParams) -> np.ndarray:
+    """The colour mask of every pixel of `roi`, whatever its depth (over `roi`)."""
+    hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
+    return cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
 
 
 def _colour_mask_in_band(color_bgr: np.ndarray, band: BandImage, roi: Roi, params: TrackerParams) -> np.ndarray:

@@ -28,8 +28,8 @@ SHAPES = {
 }
 
 
-def curve_params(**kw):
-    return ts.params_for("DLO7", (0.25, 0.52), **{"preset": "project", "shape_model": "curve", **kw})
+def curve_params(band_m=(0.25, 0.52), **kw):
+    return ts.params_for("DLO7", band_m, **{"preset": "project", "shape_model": "curve", **kw})
 
 
 def sequence(name, frames=4, step_m=(0.003, 0.002, 0.0), **scene_kw):
@@ -367,6 +367,43 @@ def test_a_box_of_its_colour_on_or_above_it_is_left_out_of_the_mask(lift_m):
     kept = kept_tracker.track(frame, reply)
     assert "left out" not in kept.message
     assert kept.counts["cloud_pts"] > shape.counts["cloud_pts"] + 2000, (kept.counts, shape.counts)
+
+
+@pytest.mark.parametrize("cut", ["top out of the band", "depth seen through"])
+def test_a_box_of_its_colour_the_band_cuts_is_measured_whole(cut):
+    """The box resting on the S, cut by the depth band: its top nearer than the band's near
+    limit (a band 2 cm nearer than the DLO's top, so only the box's sides are in it), or a box
+    whose depth the camera sees through (the DLO and the table behind it, as through a
+    translucent hose's material). What of the box stays in the band (its edges: 180 and 770 px
+    of the cloud here) is narrower than a blob, so the band's mask alone shows none. Measured
+    on the colour mask of every pixel, the box is whole, wider than a blob: its pixels in the
+    band are left out, and the curve stays on the DLO, within 3 mm mean and 10 mm max."""
+    from cell.tracker.blobs import blob_mask
+    from cell.tracker.depth import band_image
+    from cell.tracker.segment import segment
+
+    rig, frames, length = still_s(3)
+    truth_z_m = frames[0][2][:, 2]
+    band_m = (float(truth_z_m.min()) - 0.02, 0.52) if cut == "top out of the band" else (0.25, 0.52)
+    tracker = tracked_first_two(rig, frames, length, band_m=band_m)
+    scene, truth = with_box(frames, 2, 0.018)
+    frame, reply = ts.render(rig, scene, 2, robot_error_m=ERROR)
+    if cut == "depth seen through":
+        behind, _ = ts.render(rig, dataclasses.replace(scene, others=scene.others[:-1]), 2, robot_error_m=ERROR)
+        frame = dataclasses.replace(frame, depth_z16=behind.depth_z16)
+    p = tracker.params
+    near_raw = p.band_raw(frame.depth_scale_m)[0]
+    band = band_image(frame, p.band_raw(frame.depth_scale_m))
+    seg = segment(frame.color_bgr, band, p)
+    assert seg.contour_px > 0
+    assert blob_mask(seg.contour_mask, seg.contour_mask, seg.roi, band, near_raw, frame.color_intrinsics.fx,
+                     frame.depth_scale_m, p.dlo_diameter_m) is None  # the band's mask alone: no blob
+    kept = tracked_first_two(rig, frames, length, band_m=band_m, blobs="keep").track(frame, reply)
+    shape = tracker.track(frame, reply)
+    assert "of the DLO's colour wider than 25 mm left out" in shape.message, shape.message
+    assert kept.counts["cloud_pts"] > shape.counts["cloud_pts"] + 100, (kept.counts, shape.counts)
+    e = errors_mm(shape, truth)
+    assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
 
 
 def test_no_stretch_of_the_dlo_is_taken_for_a_blob(shape_run):
