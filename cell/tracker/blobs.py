@@ -11,7 +11,9 @@ mask rebuilt from its core; the DLO's own stretches leading into it stay, and th
 stretch it hides is bridged as any hidden stretch is.
 
 The object is measured whole: on the colour mask of every pixel, whatever its depth,
-closed as the band's mask is. The band cuts an object that rises out of it (a box
+closed as the band's mask is, at half the colour image's resolution (a blob is at least
+25 mm wide, 17 px at half resolution at 0.75 m, and converting every pixel to HSV at full
+resolution cost 0.6 ms a frame, the pipeline's largest stage but three). The band cuts an object that rises out of it (a box
 resting on the DLO, its top nearer than the band's near limit) or that the depth sees
 through (a box of a translucent hose's material), and leaves in the contour mask a
 stretch of it narrower than a blob, along its edge, where the curve was drawn. A pixel
@@ -30,7 +32,8 @@ import cv2
 import numpy as np
 
 from cell.tracker.depth import BandImage
-from cell.tracker.roi import Roi, placed
+from cell.tracker.roi import Roi, doubled, halved, placed
+from cell.tracker.segment import closing
 
 #: an object is a blob where it is wider than this many DLO diameters ...
 BLOB_DIAMETERS = 3.0
@@ -45,41 +48,46 @@ def blob_width_m(diameter_m: float) -> float:
     return max(BLOB_DIAMETERS * diameter_m, BLOB_MIN_WIDTH_M)
 
 
-def blob_mask(contour_mask: np.ndarray, colour: np.ndarray, roi: Roi, band: BandImage, near_raw: int,
-              fx_px: float, depth_scale_m: float, diameter_m: float) -> np.ndarray | None:
+def blob_mask(contour_mask: np.ndarray, colour_half: np.ndarray, roi: Roi, band: BandImage, near_raw: int,
+              fx_px: float, depth_scale_m: float, diameter_m: float, closing_kernel_px: int) -> np.ndarray | None:
     """The pixels (over `roi`, uint8 255) of the contour mask that belong to blobs, or None when there is none.
 
-    `colour` (over `roi`): the pixels of the DLO's colour whatever their depth, closed, with the
-    contour mask (see the module doc). `band` gives each colour pixel's depth (raw units, 0: none or
-    beyond the band); a pixel without one is taken at the band's near limit `near_raw`. `fx_px` is
-    the colour camera's focal length in pixels, so that a pixel's distance to the mask's edge,
-    d_px * z / fx, is in metres.
+    `colour_half`: the colour mask of every pixel of `roi` whatever its depth, at half the resolution
+    (`cell.tracker.segment.colour_mask`); it is closed with the contour mask, as the band's mask was
+    (shading leaves specks of another colour on a box), with half of `closing_kernel_px`. `band`
+    gives each colour pixel's depth (raw units, 0: none or beyond the band); a pixel without one is
+    taken at the band's near limit `near_raw`. `fx_px` is the colour camera's focal length in pixels,
+    so that a pixel's distance to the mask's edge, d_px * z / fx, is in metres.
     """
-    if contour_mask.size == 0 or band.roi.empty:
+    if contour_mask.size == 0 or band.roi.empty or min(colour_half.shape) == 0:
         return None
+    kernel = max(closing_kernel_px // 2, 1)
+    whole = closing(cv2.bitwise_or(colour_half, halved(contour_mask)), kernel)
     half_m = blob_width_m(diameter_m) / 2.0
     far_m = float(band.depth_raw.max()) * depth_scale_m
     if far_m <= 0.0:
         return None
     # most frames have no blob: a core pixel lies more than half_m * fx / far_m px from the mask's
-    # edge, so the square of half side h <= that / sqrt(2) round it is all mask; where an erosion
-    # by that square (separable, a tenth of the distance transform's time) leaves nothing, no pixel is one
-    h = int(half_m * fx_px / far_m / np.sqrt(2.0))
-    if h >= 1 and not cv2.erode(colour, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
+    # edge (half that at half the resolution), so the square of half side h <= that / sqrt(2) round
+    # it is all mask; where an erosion by that square (separable, a tenth of the distance
+    # transform's time) leaves nothing, no pixel is one
+    h = int(half_m * fx_px / far_m / np.sqrt(2.0) / 2.0)
+    if h >= 1 and not cv2.erode(whole, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * h + 1, 2 * h + 1))).any():
         return None
-    inside_px = cv2.distanceTransform(colour, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    z_raw = placed(band.depth_raw, band.roi, roi)
+    inside_px = 2.0 * cv2.distanceTransform(whole, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    z_raw = halved(placed(band.depth_raw, band.roi, roi))
     z_m = np.where(z_raw == 0, np.uint16(near_raw), z_raw) * np.float32(depth_scale_m)
     # d_px * z / fx > half; the near limit makes a pixel without depth a core pixel only where an
     # object that near would be wider than a blob there
-    core = inside_px * z_m > np.float32(half_m * fx_px)
-    if not core.any():
+    core_half = inside_px * z_m > np.float32(half_m * fx_px)
+    if not core_half.any():
         return None
     # the disc of each core pixel at the core's own depth: the opening of the mask with that disc;
     # only the contour mask's pixels of it are left out (the others are in no cloud)
-    z_core_m = float(np.median(z_m[core]))
+    z_core_m = float(np.median(z_m[core_half]))
     radius_px = (half_m + MARGIN_M) * fx_px / z_core_m
-    to_core_px = cv2.distanceTransform(np.where(core, np.uint8(0), np.uint8(255)), cv2.DIST_L2,
+    core = doubled(core_half.astype(np.uint8), contour_mask.shape)
+    to_core_px = cv2.distanceTransform(np.where(core > 0, np.uint8(0), np.uint8(255)), cv2.DIST_L2,
                                        cv2.DIST_MASK_PRECISE)
     blob = np.where((to_core_px <= radius_px) & (contour_mask > 0), np.uint8(255), np.uint8(0))
     return blob

@@ -37,7 +37,7 @@ from cell.heap import keep_freed_memory
 from cell.tracker.occlusion import MaskCrop, ReferenceMasks, StillClock, and_masks
 from cell.tracker.params import TrackerError, TrackerParams
 from cell.tracker.prior import MAX_TRAVEL_M, Prior, adaptive_band_m, in_tube
-from cell.tracker.segment import closing, colour_mask, segment
+from cell.tracker.segment import colour_mask, segment
 from cell.values import DEGRADED, LOST, TRACKED, Calibration, Frame, GripperReply, Shape, transform_points
 
 #: Shape.counts: pixels or points that survived each stage (-1: the stage did not run)
@@ -233,11 +233,9 @@ class Tracker:
         p = self.params
         if p.blobs != "remove":
             return keep, ""
-        # closed as the band's colour mask was: shading leaves specks of another colour on a box
-        colour = closing(cv2.bitwise_or(seg.contour_mask, colour_mask(frame.color_bgr, seg.roi, p)),
+        blob = blob_mask(seg.contour_mask, colour_mask(frame.color_bgr, seg.roi, p, half=True), seg.roi, band,
+                         near_raw, frame.color_intrinsics.fx, frame.depth_scale_m, p.dlo_diameter_m,
                          p.closing_kernel_px)
-        blob = blob_mask(seg.contour_mask, colour, seg.roi, band, near_raw, frame.color_intrinsics.fx,
-                         frame.depth_scale_m, p.dlo_diameter_m)
         if blob is None:
             return keep, ""
         free = cv2.bitwise_not(blob)

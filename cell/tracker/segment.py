@@ -20,7 +20,7 @@ import numpy as np
 
 from cell.tracker.depth import BandImage
 from cell.tracker.params import TrackerParams
-from cell.tracker.roi import Roi, nonzero_xy, placed
+from cell.tracker.roi import Roi, halved, nonzero_xy, placed
 
 #: the colour the thesis paints pixels outside the depth band (BGR)
 ORANGE_BGR = (0, 124, 255)
@@ -91,9 +91,11 @@ def fill_long_contours(mask: np.ndarray, ratio: float):
     return out, len(kept), len(contours)
 
 
-def colour_mask(color_bgr: np.ndarray, roi: Roi, params: TrackerParams) -> np.ndarray:
-    """The colour mask of every pixel of `roi`, whatever its depth (over `roi`)."""
-    hsv = cv2.cvtColor(color_bgr[roi.slices()], cv2.COLOR_BGR2HSV)
+def colour_mask(color_bgr: np.ndarray, roi: Roi, params: TrackerParams, half: bool = False) -> np.ndarray:
+    """The colour mask of every pixel of `roi`, whatever its depth (over `roi`); with `half`, of the
+    pixels `cell.tracker.roi.halved` keeps, at half the resolution."""
+    region = color_bgr[roi.slices()]
+    hsv = cv2.cvtColor(halved(region) if half else region, cv2.COLOR_BGR2HSV)
     return cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
 
 

@@ -380,6 +380,7 @@ def test_a_box_of_its_colour_the_band_cuts_is_measured_whole(cut):
     band are left out, and the curve stays on the DLO, within 3 mm mean and 10 mm max."""
     from cell.tracker.blobs import blob_mask
     from cell.tracker.depth import band_image
+    from cell.tracker.roi import halved
     from cell.tracker.segment import segment
 
     rig, frames, length = still_s(3)
@@ -396,8 +397,10 @@ def test_a_box_of_its_colour_the_band_cuts_is_measured_whole(cut):
     band = band_image(frame, p.band_raw(frame.depth_scale_m))
     seg = segment(frame.color_bgr, band, p)
     assert seg.contour_px > 0
-    assert blob_mask(seg.contour_mask, seg.contour_mask, seg.roi, band, near_raw, frame.color_intrinsics.fx,
-                     frame.depth_scale_m, p.dlo_diameter_m) is None  # the band's mask alone: no blob
+    nothing_else = np.zeros_like(halved(seg.contour_mask))
+    assert blob_mask(seg.contour_mask, nothing_else, seg.roi, band, near_raw, frame.color_intrinsics.fx,
+                     frame.depth_scale_m, p.dlo_diameter_m, p.closing_kernel_px) is None  # the band's mask alone
+
     kept = tracked_first_two(rig, frames, length, band_m=band_m, blobs="keep").track(frame, reply)
     shape = tracker.track(frame, reply)
     assert "of the DLO's colour wider than 25 mm left out" in shape.message, shape.message
