@@ -65,17 +65,24 @@ def stats(samples):
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
-def time_pipeline(rig, frames, params, passes):
-    tracker = Tracker(params, rig.calibration)
-    for frame, reply in frames:  # warm-up: first calls allocate and import lazily
-        tracker.track(frame, reply)
-    per_stage: dict[str, list] = {}
+def time_pipelines(rig, frames, configs, passes):
+    """Per config (name: TrackerParams), the per-stage latencies of its own Tracker over `passes`
+    passes of `frames`, the configs taking turns pass by pass: a machine that slows down or
+    speeds up during the run (other work, the core's clock) then weighs on every config alike,
+    where timing one after the other gave the same camera stage 0.8 ms more in the first."""
+    trackers = {name: Tracker(params, rig.calibration) for name, params in configs.items()}
+    for tracker in trackers.values():
+        for frame, reply in frames:  # warm-up: first calls allocate and import lazily
+            tracker.track(frame, reply)
+    per_stage = {name: {} for name in configs}
+    shapes = {}
     for _ in range(passes):
-        for frame, reply in frames:
-            shape = tracker.track(frame, reply)
-            for k, v in shape.latency_ms.items():
-                per_stage.setdefault(k, []).append(v)
-    return per_stage, shape
+        for name, tracker in trackers.items():
+            for frame, reply in frames:
+                shapes[name] = tracker.track(frame, reply)
+                for k, v in shapes[name].latency_ms.items():
+                    per_stage[name].setdefault(k, []).append(v)
+    return per_stage, shapes
 
 
 def time_literal(rig, frames, params, passes):
@@ -117,10 +124,12 @@ def latency(args):
         rig, frames = motion(width, height, args.frames)
         print(f"\n{width}x{height}: {len(frames)} frames rendered in {time.perf_counter() - t0:.1f} s; "
               f"pipeline {args.passes} passes, literal {args.literal_passes} passes")
-        fast, shape = time_pipeline(rig, frames, params, args.passes)
         lit = time_literal(rig, frames, params, args.literal_passes)
-        job_fast, job_shape = time_pipeline(rig, frames, job_params, args.passes)
-        poly_fast, poly_shape = time_pipeline(rig, frames, job_params.replace(shape_model="polynomial"), args.passes)
+        timed, shapes = time_pipelines(rig, frames, {"thesis": params, "curve": job_params,
+                                                     "polynomial": job_params.replace(shape_model="polynomial")},
+                                       args.passes)
+        (fast, shape), (job_fast, job_shape), (poly_fast, poly_shape) = (
+            (timed[name], shapes[name]) for name in ("thesis", "curve", "polynomial"))
         table("pipeline with the job defaults (axis, ratio 2.0, tube gate, the curve model)", job_fast)
         c50, c99 = stats(job_fast["total"])
         print(f"  job defaults (curve model): p50 {c50:.2f} / p99 {c99:.2f} ms; {job_shape.message}")
