@@ -11,12 +11,13 @@ mask rebuilt from its core; the DLO's own stretches leading into it stay, and th
 stretch it hides is bridged as any hidden stretch is.
 
 The object is measured whole: on the colour mask of every pixel, whatever its depth,
-closed as the band's mask is, at half the colour image's resolution (a blob is at least
-25 mm wide, 17 px at half resolution at 0.75 m, and converting every pixel to HSV at full
-resolution cost 0.6 ms a frame, the pipeline's largest stage but three). The band cuts an object that rises out of it (a box
+closed as the band's mask is. The band cuts an object that rises out of it (a box
 resting on the DLO, its top nearer than the band's near limit) or that the depth sees
 through (a box of a translucent hose's material), and leaves in the contour mask a
-stretch of it narrower than a blob, along its edge, where the curve was drawn. A pixel
+stretch of it narrower than a blob, along its edge, where the curve was drawn. That mask
+is made at half the colour image's resolution: a blob is at least 25 mm wide, 17 px at
+half resolution at 0.75 m, and the colour of every pixel at full resolution cost 0.63 ms
+a frame at p50 (bench/tracker_versions.py), at half 0.23 ms. A pixel
 without a depth in the band's reach is taken at the band's near limit: such an object is
 a blob only where it would be one that near, its narrowest.
 

@@ -48,6 +48,8 @@ def placed(image: np.ndarray, at: Roi, into: Roi) -> np.ndarray:
 def halved(image: np.ndarray) -> np.ndarray:
     """Every second pixel of every second row, from the first (an odd last row or column left out)."""
     h, w = image.shape[:2]
+    if h < 2 or w < 2:
+        return np.zeros((h // 2, w // 2) + image.shape[2:], image.dtype)
     # an exact factor of two: nearest-neighbour resizing picks pixel 2i, and is a tenth of a strided copy's time
     return cv2.resize(image, (w // 2, h // 2), interpolation=cv2.INTER_NEAREST)
 
@@ -56,7 +58,8 @@ def doubled(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """The inverse of `halved` onto `shape`: each pixel over its 2 x 2 square (an odd last row or column 0)."""
     out = np.zeros(shape, image.dtype)
     h, w = image.shape[:2]
-    out[:2 * h, :2 * w] = cv2.resize(image, (2 * w, 2 * h), interpolation=cv2.INTER_NEAREST)
+    if h and w:
+        out[:2 * h, :2 * w] = cv2.resize(image, (2 * w, 2 * h), interpolation=cv2.INTER_NEAREST)
     return out
 
 

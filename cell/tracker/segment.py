@@ -95,7 +95,11 @@ def colour_mask(color_bgr: np.ndarray, roi: Roi, params: TrackerParams, half: bo
     """The colour mask of every pixel of `roi`, whatever its depth (over `roi`); with `half`, of the
     pixels `cell.tracker.roi.halved` keeps, at half the resolution."""
     region = color_bgr[roi.slices()]
-    hsv = cv2.cvtColor(halved(region) if half else region, cv2.COLOR_BGR2HSV)
+    if half:
+        region = halved(region)
+    if region.size == 0:
+        return np.zeros(region.shape[:2], np.uint8)
+    hsv = cv2.cvtColor(region, cv2.COLOR_BGR2HSV)
     return cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
 
 

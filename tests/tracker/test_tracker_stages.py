@@ -126,3 +126,27 @@ def test_hsv_of_pixels_in_one_row_is_that_of_the_whole_image():
         assert np.array_equal(row, whole[offset:])
     picked = np.random.default_rng(5).integers(0, 1 << 24, 9000)
     assert np.array_equal(cv2.cvtColor(bgr[picked][None], cv2.COLOR_BGR2HSV)[0], whole[picked])
+
+
+@pytest.mark.parametrize("shape", [(480, 848), (291, 848), (224, 601), (3, 2), (1, 5)])
+def test_the_half_resolution_colour_mask_is_every_second_pixel_of_the_full_one(case, shape):
+    """The blob check's colour mask (cell.tracker.blobs) at half resolution: exactly every
+    second pixel of every second row of the full-resolution mask, odd sizes included, and
+    `doubled` lays each back over its 2 x 2 square."""
+    from cell.tracker.roi import Roi, doubled, halved
+    from cell.tracker.segment import colour_mask
+
+    _, frame, _, results = case
+    params = results["grippers"][0]
+    h, w = shape
+    x0, y0 = min(3, frame.color_bgr.shape[1] - w), min(5, frame.color_bgr.shape[0] - h)
+    roi = Roi(x0, y0, x0 + w, y0 + h)
+    full = colour_mask(frame.color_bgr, roi, params)
+    half = colour_mask(frame.color_bgr, roi, params, half=True)
+    assert half.shape == (h // 2, w // 2)
+    assert np.array_equal(half, full[:2 * (h // 2):2, :2 * (w // 2):2])
+    assert np.array_equal(halved(full), half)
+    back = doubled(half, full.shape)
+    assert back.shape == full.shape
+    assert np.array_equal(back[:2 * (h // 2), :2 * (w // 2)], np.repeat(np.repeat(half, 2, 0), 2, 1))
+    assert not back[2 * (h // 2):].any() and not back[:, 2 * (w // 2):].any()
