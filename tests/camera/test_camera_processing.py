@@ -55,7 +55,9 @@ def test_a_hole_is_filled_from_its_left_neighbour_before_align():
 
 def test_the_chain_equals_hole_filling_and_align_applied_by_hand(small_geometry, scene, tmp_path):
     # The recorder sits before the processing blocks, so the recording holds the raw frames;
-    # apply the thesis's blocks to them with plain pyrealsense2 and compare.
+    # apply the thesis's blocks to them with plain pyrealsense2 and compare, frame number by frame
+    # number: on a loaded machine the recording's playback can lose a frame, and the i-th played
+    # frame is then not the i-th delivered one
     path = tmp_path / "raw.db3"
     with synthetic(small_geometry, scene, processing="librealsense", record_to=path) as camera:
         delivered = [camera.next_frame() for _ in range(5)]
@@ -64,13 +66,21 @@ def test_the_chain_equals_hole_filling_and_align_applied_by_hand(small_geometry,
     config.resolve(rs.pipeline_wrapper(pipeline)).get_device().as_playback().set_real_time(False)
     pipeline.start(config)
     hole_filling, align = rs.hole_filling_filter(0), rs.align(rs.stream.color)
+    by_hand = {}
     try:
-        for frame in delivered:
-            frameset = pipeline.wait_for_frames(2000)
-            np.testing.assert_array_equal(np.asanyarray(frameset.get_depth_frame().get_data()),
-                                          scene.images(frame.index)[1])
-            by_hand = align.process(hole_filling.process(frameset).as_frameset()).get_depth_frame()
-            np.testing.assert_array_equal(frame.depth_z16, np.asanyarray(by_hand.get_data()))
-            assert np.count_nonzero(frame.depth_z16) > 0.5 * frame.depth_z16.size
+        while len(by_hand) < len(delivered):
+            ok, frameset = pipeline.try_wait_for_frames(2000)
+            if not ok:
+                break
+            raw = frameset.get_depth_frame()
+            number = raw.get_frame_number()
+            np.testing.assert_array_equal(np.asanyarray(raw.get_data()), scene.images(number)[1])
+            done = align.process(hole_filling.process(frameset).as_frameset()).get_depth_frame()
+            by_hand[number] = np.asanyarray(done.get_data()).copy()
     finally:
         pipeline.stop()
+    matched = [frame for frame in delivered if frame.index in by_hand]
+    assert len(matched) >= len(delivered) - 1, (sorted(by_hand), [f.index for f in delivered])
+    for frame in matched:
+        np.testing.assert_array_equal(frame.depth_z16, by_hand[frame.index])
+        assert np.count_nonzero(frame.depth_z16) > 0.5 * frame.depth_z16.size

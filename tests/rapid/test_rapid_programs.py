@@ -1,6 +1,7 @@
 """RAPID/: syntax (rapidchecker), agreement with the protocol and the jobs, and sync with jobs/."""
 
 import dataclasses
+import os
 import re
 import subprocess
 import sys
@@ -22,9 +23,12 @@ MODULES = sorted(RAPID.rglob("*.mod")) + sorted(RAPID.rglob("*.sys"))
 
 def _rapidchecker(paths, workers: int = 2):
     """(worst exit code, output) of rapidchecker over `paths`, in `workers` processes."""
-    # run where rapidchecker.toml is: the checker reads it from the working directory
+    # run where rapidchecker.toml is: the checker reads it from the working directory. It wraps its
+    # report at the terminal's width (80 columns without one), which split a long temporary path
+    # across two lines; COLUMNS keeps every path whole
+    env = {**os.environ, "COLUMNS": "10000"}
     runs = [subprocess.Popen([sys.executable, "-m", "rapidchecker", *map(str, paths[i::workers])], cwd=ROOT,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
             for i in range(min(workers, len(paths)))]
     outputs = [run.communicate(timeout=120)[0] for run in runs]
     return max(run.returncode for run in runs), "".join(outputs)
