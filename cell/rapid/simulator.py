@@ -8,8 +8,9 @@ CRobT + grip offsets in micrometres (in phase STOPPED its status says what stopp
 the arms) and ORIENTATIONS with the same CRobT's quaternions, release the motion on
 START, and stop the arms (phase STOPPED) on a watchdog timeout, a lost connection,
 SHUTDOWN while they are moving, no client for the watchdog time while they are
-released, or the socket task starting while they are released. Before START a client silent for `robot.idle_timeout_s` is dropped.
-After SHUTDOWN it waits (bounded) for the client to close, then serves the next one.
+released, or the socket task starting while they are released. Before START a client
+silent for `robot.idle_timeout_s` is dropped. After SHUTDOWN it waits (bounded) for the
+client to close, then serves the next one.
 The arms follow `Trajectory(job)`; `true_grip_poses_base` adds the residual error
 the reported positions do not contain, which is what a synthetic camera renders.
 

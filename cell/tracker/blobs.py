@@ -17,9 +17,9 @@ through (a box of a translucent hose's material), and leaves in the contour mask
 stretch of it narrower than a blob, along its edge, where the curve was drawn. That mask
 is made at half the colour image's resolution: a blob is at least 25 mm wide, 17 px at
 half resolution at 0.75 m, and the colour of every pixel at full resolution cost 0.63 ms
-a frame at p50 (bench/tracker_versions.py), at half 0.23 ms. A pixel
-without a depth in the band's reach is taken at the band's near limit: such an object is
-a blob only where it would be one that near, its narrowest.
+a frame at p50 (bench/tracker_versions.py), at half 0.23 ms. A pixel without a depth in
+the band's reach is taken at the band's near limit: such an object is a blob only where
+it would be one that near, its narrowest.
 
 `BLOB_WIDTH` is the larger of `BLOB_DIAMETERS` DLO diameters and `BLOB_MIN_WIDTH_M`:
 two strands side by side, with the closing's gap between them filled, stay below
@@ -62,12 +62,11 @@ def blob_mask(contour_mask: np.ndarray, colour_half: np.ndarray, roi: Roi, band:
     """
     if contour_mask.size == 0 or band.roi.empty or min(colour_half.shape) == 0:
         return None
-    kernel = max(closing_kernel_px // 2, 1)
-    whole = closing(cv2.bitwise_or(colour_half, halved(contour_mask)), kernel)
-    half_m = blob_width_m(diameter_m) / 2.0
     far_m = float(band.depth_raw.max()) * depth_scale_m
     if far_m <= 0.0:
         return None
+    half_m = blob_width_m(diameter_m) / 2.0
+    whole = closing(cv2.bitwise_or(colour_half, halved(contour_mask)), max(closing_kernel_px // 2, 1))
     # most frames have no blob: a core pixel lies more than half_m * fx / far_m px from the mask's
     # edge (half that at half the resolution), so the square of half side h <= that / sqrt(2) round
     # it is all mask; where an erosion by that square (separable, a tenth of the distance

@@ -99,8 +99,7 @@ def colour_mask(color_bgr: np.ndarray, roi: Roi, params: TrackerParams, half: bo
         region = halved(region)
     if region.size == 0:
         return np.zeros(region.shape[:2], np.uint8)
-    hsv = cv2.cvtColor(region, cv2.COLOR_BGR2HSV)
-    return cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
+    return _in_hsv_range(cv2.cvtColor(region, cv2.COLOR_BGR2HSV), params)
 
 
 def _colour_mask_in_band(color_bgr: np.ndarray, band: BandImage, roi: Roi, params: TrackerParams) -> np.ndarray:
@@ -115,8 +114,13 @@ def _colour_mask_in_band(color_bgr: np.ndarray, band: BandImage, roi: Roi, param
         pixels = np.take(color_bgr.reshape(-1, 3), ys * color_bgr.shape[1] + xs, axis=0)[None]
         hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
         at = (ys - roi.y0) * mask.shape[1] + (xs - roi.x0)
-        mask.reshape(-1)[at] = cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))[0]
+        mask.reshape(-1)[at] = _in_hsv_range(hsv, params)[0]
     return mask
+
+
+def _in_hsv_range(hsv: np.ndarray, params: TrackerParams) -> np.ndarray:
+    """255 where an HSV pixel lies within the DLO's thresholds (thesis 4.2.1), else 0."""
+    return cv2.inRange(hsv, np.array(params.hsv_lower), np.array(params.hsv_upper))
 
 
 def _empty(roi: Roi) -> Segmentation:

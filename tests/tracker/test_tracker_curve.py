@@ -393,12 +393,12 @@ def test_a_box_of_its_colour_the_band_cuts_is_measured_whole(cut):
         behind, _ = ts.render(rig, dataclasses.replace(scene, others=scene.others[:-1]), 2, robot_error_m=ERROR)
         frame = dataclasses.replace(frame, depth_z16=behind.depth_z16)
     p = tracker.params
-    near_raw = p.band_raw(frame.depth_scale_m)[0]
-    band = band_image(frame, p.band_raw(frame.depth_scale_m))
+    band_raw = p.band_raw(frame.depth_scale_m)
+    band = band_image(frame, band_raw)
     seg = segment(frame.color_bgr, band, p)
     assert seg.contour_px > 0
     nothing_else = np.zeros_like(halved(seg.contour_mask))
-    assert blob_mask(seg.contour_mask, nothing_else, seg.roi, band, near_raw, frame.color_intrinsics.fx,
+    assert blob_mask(seg.contour_mask, nothing_else, seg.roi, band, band_raw[0], frame.color_intrinsics.fx,
                      frame.depth_scale_m, p.dlo_diameter_m, p.closing_kernel_px) is None  # the band's mask alone
 
     kept = tracked_first_two(rig, frames, length, band_m=band_m, blobs="keep").track(frame, reply)
