@@ -1,6 +1,6 @@
 """Tracker latency on one core: the pipeline against the literal transcription, same frames.
 
-    ./dev bench tracker [--passes 10] [--literal-passes 2] [--frames 8] [--cpu N]
+    ./dev bench tracker [--passes 12] [--literal-passes 2] [--frames 8] [--cpu N]
 
 Renders a short motion of DLO7 along the quadratic path (tests/tracker/tracker_scene.py:
 gripper fingers, arms above the band, a same-kind DLO on the table, the DLO's free end, the
@@ -8,8 +8,8 @@ D435's depth artefacts) at 848x480 and 1280x720, then times every stage of
 `cell.tracker.Tracker` and of `cell.tracker.literal.track_literal` (librealsense's own
 hole filling and align, full-frame OpenCV, a per-pixel deprojection loop, open3d,
 scikit-learn) on the same frames, pinned to one core, and prints p50/p99 per stage, the
-whole per-frame path and their ratio. With --accuracy it also prints the fitting-frame
-comparison of docs/tracker.md.
+whole per-frame path and their ratio, and what a frame without a last shape costs. With
+--accuracy it also prints the fitting-frame comparison of docs/tracker.md.
 """
 
 from __future__ import annotations
@@ -85,6 +85,17 @@ def time_pipelines(rig, frames, configs, passes):
     return per_stage, shapes
 
 
+def time_first_frames(rig, frames, params):
+    """The whole per-frame path (ms) of each frame tracked without a last shape (the first frame of
+    a job, a track lost): the curve model then starts from the spanning tree."""
+    tracker = Tracker(params, rig.calibration)
+    totals = []
+    for frame, reply in frames:
+        tracker.reset()
+        totals.append(tracker.track(frame, reply).latency_ms["total"])
+    return totals
+
+
 def time_literal(rig, frames, params, passes):
     per_stage: dict[str, list] = {}
     with LibrealsenseCameraSide(frames[0][0]) as cam:
@@ -133,6 +144,9 @@ def latency(args):
         table("pipeline with the job defaults (axis, ratio 2.0, tube gate, the curve model)", job_fast)
         c50, c99 = stats(job_fast["total"])
         print(f"  job defaults (curve model): p50 {c50:.2f} / p99 {c99:.2f} ms; {job_shape.message}")
+        first = time_first_frames(rig, frames, job_params)
+        print(f"  job defaults, a frame without a last shape (a job's first, a lost track; not in the targets): "
+              f"median {np.median(first):.2f} ms, max {max(first):.2f} ms over {len(first)} frames")
         table("pipeline with the job defaults and shape_model: polynomial", poly_fast)
         j50, j99 = stats(poly_fast["total"])
         print(f"  polynomial: p50 {j50:.2f} / p99 {j99:.2f} ms; {poly_shape.message}")

@@ -56,8 +56,9 @@ def test_a_hole_is_filled_from_its_left_neighbour_before_align():
 def test_the_chain_equals_hole_filling_and_align_applied_by_hand(small_geometry, scene, tmp_path):
     # The recorder sits before the processing blocks, so the recording holds the raw frames;
     # apply the thesis's blocks to them with plain pyrealsense2 and compare, frame number by frame
-    # number: on a loaded machine the recording's playback can lose a frame, and the i-th played
-    # frame is then not the i-th delivered one
+    # number: the pipeline's syncer drops a frameset that is not taken in time (librealsense
+    # issue 1180), so the loop only keeps each one and the blocks run after it; a frame lost on a
+    # loaded machine all the same leaves the i-th played frame other than the i-th delivered one
     path = tmp_path / "raw.db3"
     with synthetic(small_geometry, scene, processing="librealsense", record_to=path) as camera:
         delivered = [camera.next_frame() for _ in range(5)]
@@ -68,10 +69,14 @@ def test_the_chain_equals_hole_filling_and_align_applied_by_hand(small_geometry,
     hole_filling, align = rs.hole_filling_filter(0), rs.align(rs.stream.color)
     by_hand = {}
     try:
-        while len(by_hand) < len(delivered):
+        played = []
+        while len(played) < len(delivered):
             ok, frameset = pipeline.try_wait_for_frames(2000)
             if not ok:
                 break
+            frameset.keep()
+            played.append(frameset)
+        for frameset in played:
             raw = frameset.get_depth_frame()
             number = raw.get_frame_number()
             np.testing.assert_array_equal(np.asanyarray(raw.get_data()), scene.images(number)[1])
