@@ -156,7 +156,7 @@ class Tracker:
         watch.lap("segment")
 
         keep, ref_note = self._occlusion(seg, grips_base, grippers.t_monotonic_s, counts, image_shape)
-        keep, blob_note = self._without_blobs(seg, band, band_raw[0], frame, keep)
+        keep, blob_note = self._without_blobs(seg, band, band_raw[0], color, frame, keep)
         watch.lap("occlusion")
 
         u, v, raw = cloud_pixels(seg, band, keep)
@@ -227,13 +227,13 @@ class Tracker:
         counts.update(reference_frame=index, reference_px=int(np.count_nonzero(keep)))
         return keep, f"; ANDed with reference frame {index} ({distance * 1e3:.1f} mm away)"
 
-    def _without_blobs(self, seg, band, near_raw, frame, keep):
+    def _without_blobs(self, seg, band, near_raw, color, frame, keep):
         """`keep` (None: the whole contour mask) less the blobs of the DLO's colour (cell.tracker.blobs);
-        `near_raw`: the band's near limit."""
+        `near_raw`: the band's near limit, `color`: the frame's checked colour image, as `segment` saw it."""
         p = self.params
         if p.blobs != "remove":
             return keep, ""
-        blob = blob_mask(seg.contour_mask, colour_mask(frame.color_bgr, seg.roi, p, half=True), seg.roi, band,
+        blob = blob_mask(seg.contour_mask, colour_mask(color, seg.roi, p, half=True), seg.roi, band,
                          near_raw, frame.color_intrinsics.fx, frame.depth_scale_m, p.dlo_diameter_m,
                          p.closing_kernel_px)
         if blob is None:
