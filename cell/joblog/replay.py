@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from cell.joblog import channels as ch
 from cell.joblog.reader import Cut, Entry, LogContents, LogReader
 from cell.joblog.scan import Scan
+from cell.joblog.versions import collect_versions, differing_versions
 from cell.values import Frame, GripperReply, Shape
 
 TrackFn = Callable[[Frame, GripperReply], Shape]
@@ -40,6 +41,8 @@ class ReplayReport:
     path: Path
     frames: tuple[FrameReplay, ...]
     cut: Cut | None
+    versions_recorded: dict[str, str] = field(default_factory=dict)  # the log's /cell/versions
+    versions_here: dict[str, str] = field(default_factory=dict)  # this process's (collect_versions)
 
     @property
     def compared(self) -> int:
@@ -60,6 +63,16 @@ class ReplayReport:
         lines = [head]
         if self.cut is not None:
             lines.append(f"  log {self.cut.describe()}")
+        if not self.ok and self.versions_here:
+            # other code or libraries explain a difference; the same ones leave the data or the machine
+            differing = differing_versions(self.versions_recorded, self.versions_here)
+            if differing:
+                lines.append("  the log was made with other versions than this replay's (a shape is reproduced "
+                             "with the code and libraries that made it):")
+                lines += [f"    {line}" for line in differing]
+            else:
+                lines.append("  the log was made with the versions of this replay (cell's sources, libraries, "
+                             "platform)")
         for frame in self.frames:
             if frame.outcome != "identical":
                 detail = "; ".join(frame.differences)
@@ -154,7 +167,8 @@ def replay(path: str | Path, make_tracker: Callable[[LogContents], TrackFn],
                 progress(done, total)
     for index in sorted(frames):
         results.append(FrameReplay(index, "skipped", ("no recorded shape" + (" (lost in the cut)" if reader.cut else ""),)))
-    return ReplayReport(path, tuple(sorted(results, key=lambda r: r.frame_index)), reader.cut)
+    return ReplayReport(path, tuple(sorted(results, key=lambda r: r.frame_index)), reader.cut, dict(head.versions),
+                        collect_versions())
 
 
 def _replay_one(recorded: Shape, frame: Frame | None, reply: GripperReply | None, track: TrackFn) -> FrameReplay:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import platform
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import cell
 
@@ -17,11 +20,15 @@ _DISTRIBUTIONS = {
     "pyrealsense2": ("pyrealsense2",),
     "mcap": ("mcap",),
 }
+#: the key of the digest of cell's own Python sources: the package's version number names a release,
+#: not the code between two releases, and a replay reproduces a shape only with the code that made it
+SOURCE_KEY = "cell_source_sha256"
 
 
 def collect_versions() -> dict[str, str]:
     """Read from package metadata, so nothing heavy (open3d, pyrealsense2) is imported."""
-    versions = {"cell": cell.__version__, "python": sys.version.split()[0], "platform": platform.platform()}
+    versions = {"cell": cell.__version__, SOURCE_KEY: source_digest(), "python": sys.version.split()[0],
+                "platform": platform.platform()}
     for name, distributions in _DISTRIBUTIONS.items():
         versions[name] = "not installed"
         for distribution in distributions:
@@ -31,3 +38,28 @@ def collect_versions() -> dict[str, str]:
             except metadata.PackageNotFoundError:
                 continue
     return versions
+
+
+@functools.lru_cache(maxsize=None)
+def source_digest(root: Path = Path(cell.__file__).parent) -> str:
+    """SHA-256 over the package's .py files under `root`: each one's path relative to it and its bytes,
+    in path order (read once per process: about a hundred small files)."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        relative = path.relative_to(root).as_posix().encode()
+        content = path.read_bytes()
+        digest.update(len(relative).to_bytes(4, "little") + relative + len(content).to_bytes(8, "little") + content)
+    return digest.hexdigest()
+
+
+def differing_versions(recorded: dict[str, str], here: dict[str, str]) -> list[str]:
+    """'name: RECORDED recorded, HERE here' for each version the log records otherwise than `here`
+    has it, 'name: not in the log, HERE here' for one it does not record (a log of an older writer)."""
+    lines = []
+    for name, now in here.items():
+        was = recorded.get(name)
+        if was != now:
+            if name == SOURCE_KEY:  # a digest's first twelve digits tell two apart
+                was, now = None if was is None else was[:12], now[:12]
+            lines.append(f"{name}: {'not in the log' if was is None else was + ' recorded'}, {now} here")
+    return lines
