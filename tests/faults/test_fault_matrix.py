@@ -97,12 +97,21 @@ ROWS = {
 }
 
 
+def duration_s(row: Row) -> float:
+    """`--duration` for a row: 1.2 s where the run ends at it (done) or after it (a fault while shutting
+    down); 8 s where a fault must come first while tracking. Those faults come at a request, a frame or a
+    path time, within a second or two, and a loaded machine must not reach the duration before them: a
+    fresh-clone CI run (2 cores, beside the floors' test run) took over 1.2 s for the 12 frames before a
+    camera stall and ended done."""
+    return 8.0 if any("(while tracking" in words for words in row.words) else 1.2
+
+
 @pytest.mark.parametrize("name", list(ROWS))
 def test_fault(name, cell):
     row = ROWS[name]
     if row.tracker_fails_at is not None:
         cell.fail_tracker_at_call(row.tracker_fails_at, np.linalg.LinAlgError("SVD did not converge"))
-    run = cell.run(robot_faults=row.robot, camera_faults=row.camera, **row.overrides)
+    run = cell.run(robot_faults=row.robot, camera_faults=row.camera, duration_s=duration_s(row), **row.overrides)
 
     # what the operator reads: one line naming what failed, where, and how far the job got
     assert run.code == row.exit_code, run.outcome
