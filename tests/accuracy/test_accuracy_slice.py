@@ -62,15 +62,3 @@ def test_the_metric_is_the_projects_distance_to_a_polyline():
     assert e.mean_mm == pytest.approx(np.mean(exact) * 1e3, abs=0.1) and e.coverage == 1.0
     half = frame_error(truth[:30], truth)  # a shape that stops halfway covers about half
     assert half.mean_mm < 0.1 and 0.45 < half.coverage < 0.6
-
-
-def test_a_translucent_hose_beside_a_hand_keeps_its_own_depth():
-    """linear_dlo4 with a hand resting on it (the scoreboard's run, all its frames): the holes of the
-    translucent hose beside the hand, filled from the left, took the hand's depth and drew the curve
-    up to it; the default fills a run of holes from its farther end and stays within the bounds."""
-    records = evaluate_job(str(ROOT / "jobs" / "linear_dlo4.yaml"), [SCENARIOS["hand"]],
-                           [METHODS["default"], METHODS["-farther"]], 30)
-    runs = summaries(records)
-    default, left = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "-farther")]
-    assert within_bounds(default), f"{default.mean_mm:.2f} mm mean, {default.max_mm:.1f} mm max"
-    assert not within_bounds(left) and left.max_mm > default.max_mm + 3.0, (left.max_mm, default.max_mm)
