@@ -62,3 +62,16 @@ def test_the_metric_is_the_projects_distance_to_a_polyline():
     assert e.mean_mm == pytest.approx(np.mean(exact) * 1e3, abs=0.1) and e.coverage == 1.0
     half = frame_error(truth[:30], truth)  # a shape that stops halfway covers about half
     assert half.mean_mm < 0.1 and 0.45 < half.coverage < 0.6
+
+
+def test_holes_filled_from_their_farther_end_keep_a_translucent_hose_beside_a_hand_on_its_depth():
+    """linear_dlo4 with a hand resting on it (the scoreboard's run, all its frames): the holes of the
+    translucent hose beside the hand, filled from the left (librealsense's way, the default), take the
+    hand's depth and draw the curve up to it; filled from their farther end (`hole_filling: farther`) the
+    run is within the bounds."""
+    records = evaluate_job(str(ROOT / "jobs" / "linear_dlo4.yaml"), [SCENARIOS["hand"]],
+                           [METHODS["default"], METHODS["default+farther"]], 30)
+    runs = summaries(records)
+    left, farther = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "default+farther")]
+    assert within_bounds(farther), f"{farther.mean_mm:.2f} mm mean, {farther.max_mm:.1f} mm max"
+    assert left.max_mm > farther.max_mm + 3.0, (left.max_mm, farther.max_mm)
