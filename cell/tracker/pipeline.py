@@ -53,8 +53,10 @@ FRESH_LENGTH_RATIO = 1.015
 #: turning fastest: the twist, the U with distractors)
 FRESH_CLOUD_RATIO = 0.75
 #: ... and whose capped mean squared misfit to the tube's own points is at most this times the warm
-#: chain's (measured: 1.0 where the tube cut the DLO off, 4 to 20 where the fresh chain went to a box)
-FRESH_TUBE_RATIO = 1.5
+#: chain's (measured: 1.0 where the tube cut the DLO off, 4 to 20 where the fresh chain went to a box;
+#: 1.8 to 2.4 on the 6 cm loop turning with the grippers, half of it in the tube where it was: at 1.5
+#: the warm chain stayed there about 20 mm off for eight frames. From 1.5 to 3 no scoreboard run moved)
+FRESH_TUBE_RATIO = 3.0
 #: Shape.latency_ms keys, in pipeline order, then "total"
 STAGES = ("camera", "segment", "occlusion", "cloud", "downsample", "fit")
 

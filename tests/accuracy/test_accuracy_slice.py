@@ -75,3 +75,23 @@ def test_holes_filled_from_their_farther_end_keep_a_translucent_hose_beside_a_ha
     left, farther = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "default+farther")]
     assert within_bounds(farther), f"{farther.mean_mm:.2f} mm mean, {farther.max_mm:.1f} mm max"
     assert left.max_mm > farther.max_mm + 3.0, (left.max_mm, farther.max_mm)
+
+
+def test_the_loop_turning_between_dropped_frames_is_followed_by_a_fresh_chain():
+    """The 6 cm loop at the frame times of a live `cell run` that dropped frames at its start (camera
+    frames 33 to 133 ms apart while the grippers turn fastest), holes filled from their farther end.
+    Half the loop leaves the tube around its last shape; the fresh chain through the whole cloud
+    explains the tube's own points up to 2.4 times worse than the warm chain (half the tube holds the
+    loop where it was) and must be taken all the same: at a guard of 1.5 the warm chain stayed about
+    20 mm off for eight frames."""
+    from bench.scoreboard.cell_run import CellRun
+    from cell.job import load_job
+    from cell.tracker import Tracker
+
+    job = load_job(ROOT / "jobs" / "loop_dlo7.yaml")
+    camera_ms = np.array([0.0, 33.3, 66.6, 133.3, 166.6, 233.3, 366.6, 466.6, 600.0, 733.3, 800.0, 833.3])
+    run = CellRun(job, len(camera_ms))
+    tracker = Tracker(job.tracker.replace(hole_filling="farther"), run.calibration())
+    run.times_s = 0.1 + camera_ms / 1000.0  # path times of the live run's frames
+    errors = [frame_error(tracker.track(f.frame, f.reply).points_base_m, f.truth_base_m).mean_mm for f in run.frames()]
+    assert max(errors) < 5.0, np.round(errors, 1)
