@@ -137,15 +137,6 @@ class RecordingCamera(PipelineCamera):
             self._reader.join()
             self._reader = None
         self._ahead = None
-        if self._playback is not None:
-            # a playback that is not real time holds its reading thread until the consumer takes the frame it
-            # read; stopping the pipeline then has deadlocked or crashed librealsense (its issues 3126, 5503;
-            # a fresh-clone test run died in this stop, a robot fault having ended a job mid-recording).
-            # Back in real time, nothing waits for a consumer while the pipeline stops
-            try:
-                self._playback.set_real_time(True)
-            except RuntimeError:
-                pass  # playback already ended
         super().stop()
         self._playback = None
 
