@@ -72,14 +72,16 @@ class CellRun:
 
     `robot_seed` defaults to the job's scene seed; a reference run of the same robot
     keeps the robot's seed and changes the scene's (other sensor noise, same robot).
-    `index_offset` shifts the frame indices that seed the renderer's noise.
+    `index_offset` shifts the frame indices that seed the renderer's noise. `times_s`: the
+    frames' path times (those of a live run, say) instead of `frames` evenly over the run.
     """
 
-    def __init__(self, job: Job, frames: int, robot_seed: int | None = None, index_offset: int = 0):
+    def __init__(self, job: Job, frames: int, robot_seed: int | None = None, index_offset: int = 0,
+                 times_s: np.ndarray | None = None):
         self.job = job
         self.robot = RobotSimulator(job, seed=robot_seed)  # never started: its trajectory and error only
         self.run_s = run_length_s(job)
-        self.times_s = np.linspace(0.0, self.run_s, frames)
+        self.times_s = np.linspace(0.0, self.run_s, frames) if times_s is None else np.asarray(times_s, float)
         self.index_offset = index_offset
         # each gripper's grasp error: the DLO's direction in the tool frame, the job's axis turned
         # by GRASP_ERROR_DEG about an axis across it, in a direction of its own

@@ -55,11 +55,13 @@ def source_digest(root: Path = Path(cell.__file__).parent) -> str:
 def differing_versions(recorded: dict[str, str], here: dict[str, str]) -> list[str]:
     """'name: RECORDED recorded, HERE here' for each version the log records otherwise than `here`
     has it, 'name: not in the log, HERE here' for one it does not record (a log of an older writer)."""
+    def shown(name: str, value: str) -> str:
+        return value[:12] if name == SOURCE_KEY else value  # a digest's first twelve digits tell two apart
+
     lines = []
     for name, now in here.items():
         was = recorded.get(name)
         if was != now:
-            if name == SOURCE_KEY:  # a digest's first twelve digits tell two apart
-                was, now = None if was is None else was[:12], now[:12]
-            lines.append(f"{name}: {'not in the log' if was is None else was + ' recorded'}, {now} here")
+            then = "not in the log" if was is None else f"{shown(name, was)} recorded"
+            lines.append(f"{name}: {then}, {shown(name, now)} here")
     return lines

@@ -90,8 +90,8 @@ def test_the_loop_turning_between_dropped_frames_is_followed_by_a_fresh_chain():
 
     job = load_job(ROOT / "jobs" / "loop_dlo7.yaml")
     camera_ms = np.array([0.0, 33.3, 66.6, 133.3, 166.6, 233.3, 366.6, 466.6, 600.0, 733.3, 800.0, 833.3])
-    run = CellRun(job, len(camera_ms))
+    # the path times of the live run's frames
+    run = CellRun(job, len(camera_ms), times_s=0.1 + camera_ms / 1000.0)
     tracker = Tracker(job.tracker.replace(hole_filling="farther"), run.calibration())
-    run.times_s = 0.1 + camera_ms / 1000.0  # path times of the live run's frames
     errors = [frame_error(tracker.track(f.frame, f.reply).points_base_m, f.truth_base_m).mean_mm for f in run.frames()]
     assert max(errors) < 5.0, np.round(errors, 1)
