@@ -53,8 +53,8 @@ FRAMES_JOB, FRAMES_SCENARIOS = "quadratic_dlo8", ("clean", "hand", "touching", "
 FRAMES_METHODS = ("thesis", "polynomial", "curve", "cpd")
 #: the project's trackers that the acceptance bounds apply to (the default and the curve model), the
 #: default without the grippers' directions (what a protocol version 1 controller gives) and with the
-#: holes filled from their farther end (an option)
-TRACKERS = ("default", "curve", "positions-only", "default+farther")
+#: holes filled from the left (librealsense's filter, the default before the farther end)
+TRACKERS = ("default", "curve", "positions-only", "-farther")
 #: the shapes a polynomial along the grippers cannot follow: their last frames are drawn, per method
 SHAPE_EXPERIMENTS, SHAPES_METHODS = ("loop", "s_curve", "u_hanging", "twist_3d"), ("thesis", "polynomial", "curve", "cpd")
 SCENARIO_GROUPS = (

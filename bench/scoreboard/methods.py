@@ -10,10 +10,10 @@
   orientation with a 3 degree grasp error, bench/scoreboard/cell_run.py);
 - `curve`, `polynomial`: the default with the curve shape model (cell.tracker.curve) or the
   polynomials (the jobs whose shapes no polynomial follows choose the curve);
-- `-outliers`, `-axis`, `-gate`: the default with one improvement taken out; `default+band`:
-  the default with the adaptive depth band added (it did not earn its place in the default);
-- `default+farther`: the default with `hole_filling: farther` (cell.tracker.holes: a hole beside a
-  nearer object takes the surface behind it); not the default;
+- `-outliers`, `-axis`, `-gate`, `-blobs`, `-farther`: the default with one improvement taken out
+  (`-farther`: depth holes filled from the left, librealsense's mode 0, where the curve model's
+  default takes a run's farther end, cell.tracker.holes); `default+band`: the default with the
+  adaptive depth band added (it did not earn its place in the default);
 - `positions-only`: the default with grip points only, no directions: what `cell run` gets from a
   protocol version 1 controller, or for a job whose grip does not fix the DLO's direction;
 - `cpd`: the peer (bench/peers/cpd.py) on the default tracker's cloud without its
@@ -70,7 +70,8 @@ METHODS = (
     Method("+axis", "grippers frame + the surface moved to the axis", _job_params(**{**PLAIN, "centreline": "axis"})),
     Method("+band", "grippers frame + the adaptive depth band", _job_params(**{**PLAIN, "depth_band": "adaptive"})),
     Method("+gate", "grippers frame + the tube gate", _job_params(**{**PLAIN, "gate": "tube"})),
-    Method("default", "the job's own tracker parameters (cell run): outliers, axis, gate, blobs", _job_params()),
+    Method("default", "the job's own tracker parameters (cell run): outliers, axis, gate, blobs, holes filled from "
+           "their farther end", _job_params()),
     Method("curve", "default with the curve shape model: any smooth curve between the grip points",
            _job_params(shape_model="curve")),
     Method("polynomial", "default with the polynomials y(x), z(x) along the grippers (the thesis's shape model)",
@@ -80,10 +81,10 @@ METHODS = (
     Method("-axis", "default, fitting the surface", _job_params(centreline=PLAIN["centreline"])),
     Method("-gate", "default, no tube gate", _job_params(gate=PLAIN["gate"])),
     Method("-blobs", "default, keeping what of the DLO's colour is wider than the DLO", _job_params(blobs=PLAIN["blobs"])),
+    Method("-farther", "default, a run of depth holes filled from its left end (librealsense's mode 0) rather than "
+           "its farther end", _job_params(hole_filling="left")),
     Method("default+band", "default and the adaptive depth band (not the default: see docs/results.md)",
            _job_params(depth_band="adaptive")),
-    Method("default+farther", "default, a run of depth holes filled with the farther of its two ends within the band "
-           "(not the default: see docs/results.md)", _job_params(hole_filling="farther")),
     Method("positions-only", "default, the replies without the DLO's direction at each grip point (a protocol "
            "version 1 controller, or a grip that does not fix it)", _job_params(), positions_only=True),
     Method("cpd", "CPD (pycpd) on the default tracker's cloud, band fixed, no gate, started from the curve model",

@@ -9,8 +9,9 @@ between a nearer object and the DLO (a translucent hose's hole beside a hand res
 it) belongs to the surface that goes on behind the object: filled from the left it took
 the hand's depth, and its points stood 11 to 16 mm above the hose (docs/tracker.md). A
 right end beyond the far limit (the table seen through a translucent hose, the floor past
-the DLO's edge) is not taken; a translucent hose's own stray depths within the band are,
-which is why the variant is an option and not the default (docs/tracker.md).
+the DLO's edge) is not taken; a translucent hose's own stray depths within the band are.
+The curve model, which weighs depth a tenth of a point's image position, takes the variant
+by default, the polynomials the filter's way (`HOLE_FILLING_BY_SHAPE_MODEL`, docs/tracker.md).
 """
 
 from __future__ import annotations

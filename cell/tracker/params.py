@@ -33,6 +33,12 @@ BLOBS = ("keep", "remove")
 #: A run of depth holes takes the value on its left (librealsense's mode 0, the thesis) or the farther of
 #: its two ends where both lie within the band's far limit (cell.tracker.holes).
 HOLE_FILLINGS = ("left", "farther")
+#: The hole filling each shape model gets unless the job names one. The curve model weighs a point's
+#: depth a tenth of its image position, so a hose's stray depths that the farther end brings into its
+#: holes cost it little, while a hole beside a hand no longer takes the hand's depth (both translucent
+#: hoses with a hand came within the scoreboard's bounds); the polynomials weigh depth fully and lost
+#: 11 of their 88 runs within the bounds with it (docs/results.md)
+HOLE_FILLING_BY_SHAPE_MODEL = {"curve": "farther", "polynomial": "left"}
 
 #: The defaults that differ between the thesis and the project (docs/results.md says why
 #: the project's are better); a field that is not named here has one default, the thesis's.
@@ -108,10 +114,11 @@ class TrackerParams:
     blobs: str | None = spec(None, choices=BLOBS,
                              doc="keep (thesis) or remove the parts of the contour mask wider than any stretch of "
                                  "the DLO (an object of its colour touching it); default: the preset's")
-    hole_filling: str = spec("left", choices=HOLE_FILLINGS,
-                             doc="a run of depth holes takes the depth on its left (librealsense's mode 0, thesis) "
-                                 "or the farther of its two ends within the band's far limit, so that a hole "
-                                 "beside a hand takes the DLO's depth (docs/tracker.md)")
+    hole_filling: str | None = spec(None, choices=HOLE_FILLINGS,
+                                    doc="a run of depth holes takes the depth on its left (librealsense's mode 0, "
+                                        "thesis) or the farther of its two ends within the band's far limit, so that "
+                                        "a hole beside a hand takes the DLO's depth (docs/tracker.md); default: "
+                                        "farther for the curve model, left for the polynomials")
     reference_log: str | None = spec(None, doc="log of an occlusion-free run of this job (thesis 4.6.1); read "
                                                "where the tracker is built, not per frame")
     preset: str = spec("project", choices=tuple(PRESETS), doc="where the defaults named in PRESETS come from")
@@ -159,6 +166,12 @@ class TrackerParams:
         if self.hsv_lower is not None and any(lo > hi for lo, hi in zip(self.hsv_lower, self.hsv_upper)):
             return "hsv_upper", f"every upper value must be >= the lower one ({self.hsv_lower} .. {self.hsv_upper})"
         return None
+
+    @property
+    def hole_filling_used(self) -> str:
+        """`hole_filling`, or where it is unset the shape model's (HOLE_FILLING_BY_SHAPE_MODEL): resolved
+        here rather than when built, so that a copy with another shape model gets that model's."""
+        return self.hole_filling or HOLE_FILLING_BY_SHAPE_MODEL[self.shape_model]
 
     @property
     def stateful(self) -> bool:

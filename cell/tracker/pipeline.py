@@ -2,7 +2,7 @@
 
 The stages, in order (each a pure function of its own module):
 
-    camera     depth.band_image        hole filling from the left, depth band, depth -> colour
+    camera     depth.band_image        hole filling (params.hole_filling_used), depth band, depth -> colour
     segment    segment.segment         HSV mask, closing, contours >= ratio x the longest, filled
     occlusion  occlusion               AND with the reference run's mask (thesis 4.6.1), [blobs of the DLO's colour left out]
     cloud      cloud.cloud_pixels      deprojection of the kept pixels (camera frame)
@@ -148,7 +148,7 @@ class Tracker:
         if p.depth_band == "adaptive" and grips_cam[0] is not None and grips_cam[1] is not None:
             band_m = adaptive_band_m(expected, np.array(grips_cam), p.depth_band_m, p.band_margin_m)
         band_raw = p.band_raw(frame.depth_scale_m, band_m)
-        band = band_image(frame, band_raw, p.hole_filling)
+        band = band_image(frame, band_raw, p.hole_filling_used)
         counts.update(band_px=band.band_px, mapped_px=band.mapped_px)
         watch.lap("camera")
 

@@ -64,22 +64,21 @@ def test_the_metric_is_the_projects_distance_to_a_polyline():
     assert half.mean_mm < 0.1 and 0.45 < half.coverage < 0.6
 
 
-def test_holes_filled_from_their_farther_end_keep_a_translucent_hose_beside_a_hand_on_its_depth():
+def test_a_translucent_hose_beside_a_hand_keeps_its_own_depth():
     """linear_dlo4 with a hand resting on it (the scoreboard's run, all its frames): the holes of the
-    translucent hose beside the hand, filled from the left (librealsense's way, the default), take the
-    hand's depth and draw the curve up to it; filled from their farther end (`hole_filling: farther`) the
-    run is within the bounds."""
+    translucent hose beside the hand, filled from the left, took the hand's depth and drew the curve
+    up to it; the default fills a run of holes from its farther end and stays within the bounds."""
     records = evaluate_job(str(ROOT / "jobs" / "linear_dlo4.yaml"), [SCENARIOS["hand"]],
-                           [METHODS["default"], METHODS["default+farther"]], 30)
+                           [METHODS["default"], METHODS["-farther"]], 30)
     runs = summaries(records)
-    left, farther = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "default+farther")]
-    assert within_bounds(farther), f"{farther.mean_mm:.2f} mm mean, {farther.max_mm:.1f} mm max"
-    assert left.max_mm > farther.max_mm + 3.0, (left.max_mm, farther.max_mm)
+    default, left = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "-farther")]
+    assert within_bounds(default), f"{default.mean_mm:.2f} mm mean, {default.max_mm:.1f} mm max"
+    assert not within_bounds(left) and left.max_mm > default.max_mm + 3.0, (left.max_mm, default.max_mm)
 
 
 def test_the_loop_turning_between_dropped_frames_is_followed_by_a_fresh_chain():
     """The 6 cm loop at the frame times of a live `cell run` that dropped frames at its start (camera
-    frames 33 to 133 ms apart while the grippers turn fastest), holes filled from their farther end.
+    frames 33 to 133 ms apart while the grippers turn fastest), the job's own tracker.
     Half the loop leaves the tube around its last shape; the fresh chain through the whole cloud
     explains the tube's own points up to 2.4 times worse than the warm chain (half the tube holds the
     loop where it was) and must be taken all the same: at a guard of 1.5 the warm chain stayed about
@@ -92,6 +91,6 @@ def test_the_loop_turning_between_dropped_frames_is_followed_by_a_fresh_chain():
     camera_ms = np.array([0.0, 33.3, 66.6, 133.3, 166.6, 233.3, 366.6, 466.6, 600.0, 733.3, 800.0, 833.3])
     # the path times of the live run's frames
     run = CellRun(job, len(camera_ms), times_s=0.1 + camera_ms / 1000.0)
-    tracker = Tracker(job.tracker.replace(hole_filling="farther"), run.calibration())
+    tracker = Tracker(job.tracker, run.calibration())
     errors = [frame_error(tracker.track(f.frame, f.reply).points_base_m, f.truth_base_m).mean_mm for f in run.frames()]
     assert max(errors) < 5.0, np.round(errors, 1)

@@ -33,6 +33,20 @@ def test_the_project_preset_is_the_default_and_a_given_field_wins():
     assert set(PRESETS["thesis"]) == set(PRESETS["project"])
 
 
+def test_the_hole_filling_is_the_shape_models_unless_named():
+    assert TrackerParams().hole_filling_used == "farther"  # the curve model's
+    assert TrackerParams(preset="thesis").hole_filling_used == "left"  # the polynomials', librealsense's
+    assert TrackerParams(shape_model="polynomial").hole_filling_used == "left"
+    assert TrackerParams(preset="thesis", shape_model="curve").hole_filling_used == "farther"
+    # resolved where it is used: a copy with another shape model gets that model's
+    assert TrackerParams().replace(shape_model="polynomial").hole_filling_used == "left"
+    # a named one wins, and a copy keeps it
+    named = TrackerParams(hole_filling="left")
+    assert named.hole_filling_used == named.replace(shape_model="curve").hole_filling_used == "left"
+    text = MAIN.read_text().replace("tracker:\n", "tracker:\n  shape_model: polynomial\n  hole_filling: farther\n", 1)
+    assert parse_job(text, "farther.yaml").tracker.hole_filling_used == "farther"
+
+
 def test_the_job_section_is_the_tracker_parameters():
     job = load_job(MAIN)
     p = job.tracker
