@@ -103,10 +103,12 @@ def assert_frame_geometry(frame, geometry: CameraGeometry, extrinsics_atol: floa
 def assert_same_frames(got, expected) -> None:
     """A played-back sequence holds the live one's pixels, numbering and geometry, and its
     timestamps to 1 us (a recording stores them in microseconds)."""
-    assert len(got) == len(expected)
+    stamps_got = [(f.index, round(f.timestamp_ms, 3)) for f in got]
+    stamps_expected = [(f.index, round(f.timestamp_ms, 3)) for f in expected]
+    assert len(got) == len(expected), (stamps_got, stamps_expected)
     for a, b in zip(got, expected):
         assert (a.index, a.depth_aligned) == (b.index, b.depth_aligned)
-        assert abs(a.timestamp_ms - b.timestamp_ms) < 1e-3
+        assert abs(a.timestamp_ms - b.timestamp_ms) < 1e-3, (stamps_got, stamps_expected)
         assert_frame_geometry(a, CameraGeometry(b.color_intrinsics, b.depth_intrinsics, b.depth_to_color,
                                                 b.depth_scale_m), RECORDED_EXTRINSICS_ATOL)
         assert a.color_yuyv is not None and b.color_yuyv is not None  # the imager's bytes, recorded as they came

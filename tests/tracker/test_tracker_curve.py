@@ -18,6 +18,7 @@ import pytest
 import tracker_scene as ts
 from cell.tracker import Tracker
 from cell.tracker.curve import median, order_by_tree, register, resample
+from cell.tracker.pipeline import GATE_KEPT_RATIO
 
 ERROR = (0.0008, 0.0008, 0.0025)  # the robot's grip-point error, m (1 sigma, base frame)
 SHAPES = {
@@ -342,7 +343,7 @@ def test_a_box_of_its_colour_above_it_does_not_draw_a_fresh_chain():
         scene, truth = with_box(frames, i, 0.04)
         frame, reply = ts.render(rig, scene, i, robot_error_m=ERROR)
         shape = tracker.track(frame, reply)
-        assert shape.counts["gated_pts"] < 0.7 * shape.counts["downsampled_pts"], shape.counts
+        assert shape.counts["gated_pts"] < GATE_KEPT_RATIO * shape.counts["downsampled_pts"], shape.counts
         assert "whole cloud" not in shape.message, shape.message
         e = errors_mm(shape, truth)
         assert e.mean() < 3.0 and e.max() < 10.0, (e.mean(), e.max())
