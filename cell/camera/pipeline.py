@@ -1,9 +1,9 @@
-"""Sources read through `rs.pipeline`: a connected RealSense, or a recording played back.
+"""Sources read through `rs.pipeline` (a connected RealSense).
 
-Both configure an `rs.config`, start the pipeline, read the geometry from the
-active stream profiles and the depth scale from the depth sensor, and then hand
-each frameset to a `FrameAssembler`. What differs (which device, how waiting
-ends) is left to the subclasses.
+A subclass configures an `rs.config`; the pipeline starts, the geometry is read
+from the active stream profiles and the depth scale from the depth sensor, and
+each frameset goes to a `FrameAssembler`. (A recording is played without the
+pipeline: `cell.camera.recording`.)
 """
 
 from __future__ import annotations
@@ -12,19 +12,19 @@ import abc
 
 import pyrealsense2 as rs
 
+from cell.camera.assembled import AssembledCamera
 from cell.camera.frames import FrameAssembler
-from cell.camera.geometry import CameraGeometry, geometry_from_profiles
-from cell.camera.source import CameraError, CameraLost, CameraSource
+from cell.camera.geometry import geometry_from_profiles
+from cell.camera.source import CameraError, CameraLost
 from cell.values import Frame
 
 
-class PipelineCamera(CameraSource):
+class PipelineCamera(AssembledCamera):
     """Common lifecycle of the pipeline-backed sources."""
 
     def __init__(self, processing: str = "raw"):
         super().__init__(processing)
         self._pipeline: rs.pipeline | None = None
-        self._assembler: FrameAssembler | None = None
         self._device_name = ""
 
     @abc.abstractmethod
@@ -35,16 +35,12 @@ class PipelineCamera(CameraSource):
     def _start_failed(self, reason: str) -> CameraError:
         """The error to raise when the source cannot start, for `reason`."""
 
-    def _before_start(self, pipeline: rs.pipeline, config: rs.config) -> None:
-        """Hook run after `_configure`, before the pipeline starts."""
-
     def start(self) -> None:
         if self._pipeline is not None:
             raise CameraError(f"{self.description} is already started")
         pipeline, config = rs.pipeline(), rs.config()
         self._configure(config)
         try:
-            self._before_start(pipeline, config)
             profile = pipeline.start(config)
         except RuntimeError as exc:
             raise self._start_failed(str(exc)) from None
@@ -78,23 +74,6 @@ class PipelineCamera(CameraSource):
                 pipeline.stop()
             except RuntimeError:
                 pass  # already stopped by librealsense (device unplugged, playback ended)
-
-    @property
-    def geometry(self) -> CameraGeometry:
-        if self._assembler is None:
-            raise CameraError(f"{self.description}: the stream geometry is known once the camera has started")
-        return self._assembler.geometry
-
-    @property
-    def frames_dropped(self) -> int:
-        return self._assembler.dropped if self._assembler is not None else 0
-
-    @property
-    def delivers_yuyv(self) -> bool:
-        if self._assembler is None:
-            raise CameraError(f"{self.description}: the colour format is known once the camera has started "
-                              "(or been probed)")
-        return self._assembler.yuyv
 
 
 def device_info(device: rs.device, field: rs.camera_info) -> str:

@@ -12,7 +12,7 @@ Two librealsense behaviours shape this module (pyrealsense2 2.59):
 - the syncer emits the very first depth and colour frames in separate
   framesets (it learns of each stream from its first frame), and may do so
   again after a jump in timestamps; such halves are joined here into one
-  frameset with a processing block, as the pipeline's own aggregator does;
+  frameset (`cell.camera.pairing.FramesetJoiner`);
 - the syncer pairs reliably when the timestamps start near 0 ms (or at wall
   clock milliseconds), so the device's clock starts at 0 ms with frame 0.
 The `pixels` setter of `software_video_frame` copies the buffer it is given
@@ -29,6 +29,7 @@ import numpy as np
 import pyrealsense2 as rs
 
 from cell.camera.geometry import CameraGeometry, extrinsics_to_rs, intrinsics_to_rs
+from cell.camera.pairing import FramesetJoiner
 from cell.values import Intrinsics
 
 DEVICE_NAME = "Intel RealSense D435i (synthetic)"
@@ -48,15 +49,6 @@ def _video_stream(kind: rs.stream, fmt: rs.format, bpp: int, uid: int, intrinsic
     stream.bpp, stream.fmt = bpp, fmt
     stream.intrinsics = intrinsics_to_rs(intrinsics)
     return stream
-
-
-def _join_halves(halves: dict) -> rs.processing_block:
-    """A block that emits one frameset made of the frames waiting in `halves`."""
-
-    def compose(_trigger: rs.frame, source: rs.frame_source) -> None:
-        source.frame_ready(source.allocate_composite_frame([halves[_DEPTH], halves[_COLOR]]))
-
-    return rs.processing_block(compose)
 
 
 class SoftwareRgbd:
@@ -84,9 +76,7 @@ class SoftwareRgbd:
         self._injectors = (depth_sensor, color_sensor)
         self._syncer = rs.syncer(_SYNCER_QUEUE)
         self._halves: dict = {}
-        self._joiner = _join_halves(self._halves)
-        self._joined = rs.frame_queue(1)
-        self._joiner.start(self._joined)
+        self._joiner = FramesetJoiner()
         # Streaming through the recorder's sensors is what makes it write the frames.
         self._streaming = list((self._recorder or device).query_sensors())
         for sensor in self._streaming:
@@ -99,19 +89,29 @@ class SoftwareRgbd:
 
     def inject(self, frame_number: int, timestamp_ms: float, color: np.ndarray, depth_z16: np.ndarray) -> None:
         """Hand one depth and one colour image (C-contiguous, stream-sized; yuyv colour (H, W, 2)) to the sensors."""
-        for sensor, profile, pixels in ((self._injectors[0], self.depth_profile, depth_z16),
-                                        (self._injectors[1], self.color_profile, color)):
-            frame = rs.software_video_frame()
-            frame.pixels = pixels
-            frame.bpp = pixels.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1)
-            frame.stride = pixels.strides[0]
-            frame.timestamp = float(timestamp_ms)
-            frame.domain = rs.timestamp_domain.hardware_clock
-            frame.frame_number = int(frame_number)
-            frame.profile = profile.as_video_stream_profile()
-            if profile is self.depth_profile:
-                frame.depth_units = float(self.geometry.depth_scale_m)
-            sensor.on_video_frame(frame)
+        self.inject_depth(frame_number, timestamp_ms, depth_z16)
+        self.inject_color(frame_number, timestamp_ms, color)
+
+    def inject_depth(self, frame_number: int, timestamp_ms: float, depth_z16: np.ndarray) -> None:
+        """Hand one depth image to the depth sensor (a device's streams arrive on their own)."""
+        self._inject(self._injectors[0], self.depth_profile, frame_number, timestamp_ms, depth_z16)
+
+    def inject_color(self, frame_number: int, timestamp_ms: float, color: np.ndarray) -> None:
+        """Hand one colour image to the colour sensor."""
+        self._inject(self._injectors[1], self.color_profile, frame_number, timestamp_ms, color)
+
+    def _inject(self, sensor, profile, frame_number: int, timestamp_ms: float, pixels: np.ndarray) -> None:
+        frame = rs.software_video_frame()
+        frame.pixels = pixels
+        frame.bpp = pixels.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1)
+        frame.stride = pixels.strides[0]
+        frame.timestamp = float(timestamp_ms)
+        frame.domain = rs.timestamp_domain.hardware_clock
+        frame.frame_number = int(frame_number)
+        frame.profile = profile.as_video_stream_profile()
+        if profile is self.depth_profile:
+            frame.depth_units = float(self.geometry.depth_scale_m)
+        sensor.on_video_frame(frame)
 
     def collect(self, frame_number: int, timeout_s: float) -> rs.composite_frame | None:
         """The frameset of `frame_number`, or None if the syncer gave none within the timeout."""
@@ -128,9 +128,9 @@ class SoftwareRgbd:
                 if frame.get_frame_number() == frame_number:
                     self._halves[frame.get_profile().stream_type()] = frame
             if len(self._halves) == 2:
-                self._joiner.invoke(self._halves[_DEPTH])
+                depth, color = self._halves[_DEPTH], self._halves[_COLOR]
                 self._halves.clear()
-                return self._joined.wait_for_frame(max(remaining_ms, 1)).as_frameset()
+                return self._joiner.join(depth, color, max(remaining_ms, 1))
         return None
 
     def close(self) -> None:
@@ -138,7 +138,7 @@ class SoftwareRgbd:
         for sensor in self._streaming:
             sensor.stop()
             sensor.close()
-        self._joiner = self._joined = self._syncer = None
+        self._joiner = self._syncer = None
         self._streaming, self._injectors = [], ()
         self._halves.clear()
         # The recorder writes the end of its file when the last reference to it goes.

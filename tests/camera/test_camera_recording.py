@@ -10,6 +10,7 @@ from camera_helpers import FPS, RECORDED_EXTRINSICS_ATOL, assert_frame_geometry,
 
 from cell.camera import CameraError, RecordingCamera, RecordingEnded, RecordingError
 from cell.camera.software_device import SoftwareRgbd
+from cell.camera.yuyv import bgr_to_yuyv
 
 
 def record(geometry, scene, path, count, processing="raw", compressed=True):
@@ -140,7 +141,29 @@ def test_a_recording_of_rgb8_colour_plays_back_as_bgr_without_yuyv(small_geometr
     for number, frame in enumerate(played):
         assert frame.color_yuyv is None
         np.testing.assert_array_equal(frame.color_bgr, scene.images(number)[0])  # the rgb8 bytes, as BGR, exactly
-        # a recorded depth image; which one playback pairs with this colour is its syncer's choice by time, and
-        # once under load it paired the neighbour's (the tests above compare playback with the live pairing)
-        assert any(np.array_equal(frame.depth_z16, depth) for depth in depths)
+        np.testing.assert_array_equal(frame.depth_z16, depths[number])  # paired by timestamp
 
+
+
+def test_depth_frames_recorded_before_the_first_colour_frame_are_all_played(small_geometry, scene, tmp_path):
+    """A device's streams arrive on their own: here depth frames 0 to 2 reach the recording before colour
+    frame 0. rs.pipeline's syncer would send them on without colour and drop them; every pair is played."""
+    path = tmp_path / "depth_first.db3"
+    device = SoftwareRgbd(small_geometry, FPS, "REC-DEPTH-FIRST", record_to=path)
+    images = [scene.images(number) for number in range(6)]
+    order = [("depth", n) for n in range(3)] + [("color", n) for n in range(3)]
+    order += [(stream, n) for n in range(3, 6) for stream in ("depth", "color")]
+    for stream, number in order:
+        t_ms = number * 1000.0 / FPS
+        if stream == "depth":
+            device.inject_depth(number, t_ms, images[number][1])
+        else:
+            device.inject_color(number, t_ms, bgr_to_yuyv(images[number][0]))
+        time.sleep(0.01)  # recorded in this order
+    device.close()
+    played = play(path)
+    assert [f.index for f in played] == list(range(6))
+    for number, frame in enumerate(played):
+        assert frame.timestamp_ms == pytest.approx(number * 1000.0 / FPS, abs=1e-3)
+        np.testing.assert_array_equal(frame.depth_z16, images[number][1])
+        np.testing.assert_array_equal(frame.color_yuyv, bgr_to_yuyv(images[number][0]))
