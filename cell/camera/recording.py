@@ -42,7 +42,7 @@ _READ_AHEAD = 3
 _FRAME_TIMEOUT_S = 10.0
 #: How long a playback that has not begun playing yet may report "stopped" before that means an empty recording.
 _START_S = 2.0
-_STREAMS = (rs.stream.depth, rs.stream.color)
+_STREAMS = {rs.stream.depth: "depth", rs.stream.color: "colour"}
 
 
 class RecordingCamera(AssembledCamera):
@@ -202,7 +202,7 @@ def _stream_profiles(device: rs.device) -> dict:
             kind = profile.stream_type()
             if kind in _STREAMS and kind not in found:
                 found[kind] = (sensor, profile)
-    missing = [kind.name for kind in _STREAMS if kind not in found]
+    missing = [name for kind, name in _STREAMS.items() if kind not in found]
     if missing:
         raise CameraError(f"no {' and no '.join(missing)} stream")
     return found

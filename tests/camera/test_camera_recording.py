@@ -167,3 +167,34 @@ def test_depth_frames_recorded_before_the_first_colour_frame_are_all_played(smal
         assert frame.timestamp_ms == pytest.approx(number * 1000.0 / FPS, abs=1e-3)
         np.testing.assert_array_equal(frame.depth_z16, images[number][1])
         np.testing.assert_array_equal(frame.color_yuyv, bgr_to_yuyv(images[number][0]))
+
+
+def _without(path, stream_topic: str, keep_stream: bool = False) -> None:
+    """Delete a stream from a recording (a SQLite file): its frames, and unless `keep_stream` its
+    description too (a session recorded without it)."""
+    import sqlite3
+
+    frames = f"%/{stream_topic}/image/%"
+    with sqlite3.connect(path) as db:
+        pattern = frames if keep_stream else f"%/{stream_topic}/%"
+        db.execute("DELETE FROM messages WHERE topic_id IN (SELECT id FROM topics WHERE name LIKE ?)", (pattern,))
+        db.execute("DELETE FROM topics WHERE name LIKE ?", (pattern,))
+
+
+@pytest.mark.parametrize("topic, name", [("Color_0", "colour"), ("Depth_0", "depth")])
+def test_a_recording_without_a_stream_is_named(small_geometry, scene, tmp_path, topic, name):
+    path = tmp_path / "run.db3"
+    record(small_geometry, scene, path, 2)
+    _without(path, topic)
+    with pytest.raises(RecordingError, match=f"run.db3: not a playable .* depth and colour \\(no {name} stream\\)"):
+        RecordingCamera(path).start()
+
+
+def test_depth_frames_without_colour_frames_are_counted_as_dropped(small_geometry, scene, tmp_path):
+    path = tmp_path / "run.db3"
+    record(small_geometry, scene, path, 5)
+    _without(path, "Color_0", keep_stream=True)  # the colour stream is described, its frames are gone
+    with RecordingCamera(path) as camera:
+        with pytest.raises(RecordingEnded, match="end of recording after 0 frames"):
+            camera.next_frame(timeout_s=2.0)
+        assert camera.frames_dropped == 5
