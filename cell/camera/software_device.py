@@ -41,7 +41,7 @@ _DEPTH, _COLOR = rs.stream.depth, rs.stream.color
 _COLOR_BYTES = {rs.format.yuyv: 2, rs.format.rgb8: 3}
 
 
-def _video_stream(kind: rs.stream, fmt: rs.format, bpp: int, uid: int, intrinsics: Intrinsics,
+def video_stream(kind: rs.stream, fmt: rs.format, bpp: int, uid: int, intrinsics: Intrinsics,
                   fps: int) -> rs.video_stream:
     stream = rs.video_stream()
     stream.type, stream.index, stream.uid = kind, 0, uid
@@ -49,6 +49,22 @@ def _video_stream(kind: rs.stream, fmt: rs.format, bpp: int, uid: int, intrinsic
     stream.bpp, stream.fmt = bpp, fmt
     stream.intrinsics = intrinsics_to_rs(intrinsics)
     return stream
+
+
+def software_frame(profile: rs.stream_profile, frame_number: int, timestamp_ms: float, pixels: np.ndarray,
+                   depth_units_m: float | None = None) -> rs.software_video_frame:
+    """One frame of a software sensor's video stream, stamped on the device's hardware clock."""
+    frame = rs.software_video_frame()
+    frame.pixels = pixels
+    frame.bpp = pixels.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1)
+    frame.stride = pixels.strides[0]
+    frame.timestamp = float(timestamp_ms)
+    frame.domain = rs.timestamp_domain.hardware_clock
+    frame.frame_number = int(frame_number)
+    frame.profile = profile.as_video_stream_profile()
+    if depth_units_m is not None:
+        frame.depth_units = depth_units_m
+    return frame
 
 
 class SoftwareRgbd:
@@ -64,9 +80,9 @@ class SoftwareRgbd:
         depth_sensor = device.add_sensor("Stereo Module")
         color_sensor = device.add_sensor("RGB Camera")
         self.depth_profile = depth_sensor.add_video_stream(
-            _video_stream(_DEPTH, rs.format.z16, 2, 0, geometry.depth_intrinsics, self.fps))
+            video_stream(_DEPTH, rs.format.z16, 2, 0, geometry.depth_intrinsics, self.fps))
         self.color_profile = color_sensor.add_video_stream(
-            _video_stream(_COLOR, color_format, _COLOR_BYTES[color_format], 1, geometry.color_intrinsics, self.fps))
+            video_stream(_COLOR, color_format, _COLOR_BYTES[color_format], 1, geometry.color_intrinsics, self.fps))
         depth_sensor.add_read_only_option(rs.option.depth_units, float(geometry.depth_scale_m))
         self.depth_profile.register_extrinsics_to(self.color_profile, extrinsics_to_rs(geometry.depth_to_color))
         self._device = device
@@ -101,17 +117,8 @@ class SoftwareRgbd:
         self._inject(self._injectors[1], self.color_profile, frame_number, timestamp_ms, color)
 
     def _inject(self, sensor, profile, frame_number: int, timestamp_ms: float, pixels: np.ndarray) -> None:
-        frame = rs.software_video_frame()
-        frame.pixels = pixels
-        frame.bpp = pixels.itemsize * (pixels.shape[2] if pixels.ndim == 3 else 1)
-        frame.stride = pixels.strides[0]
-        frame.timestamp = float(timestamp_ms)
-        frame.domain = rs.timestamp_domain.hardware_clock
-        frame.frame_number = int(frame_number)
-        frame.profile = profile.as_video_stream_profile()
-        if profile is self.depth_profile:
-            frame.depth_units = float(self.geometry.depth_scale_m)
-        sensor.on_video_frame(frame)
+        units = float(self.geometry.depth_scale_m) if profile is self.depth_profile else None
+        sensor.on_video_frame(software_frame(profile, frame_number, timestamp_ms, pixels, units))
 
     def collect(self, frame_number: int, timeout_s: float) -> rs.composite_frame | None:
         """The frameset of `frame_number`, or None if the syncer gave none within the timeout."""

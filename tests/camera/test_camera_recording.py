@@ -9,7 +9,8 @@ import pytest
 from camera_helpers import FPS, RECORDED_EXTRINSICS_ATOL, assert_frame_geometry, assert_same_frames, synthetic
 
 from cell.camera import CameraError, RecordingCamera, RecordingEnded, RecordingError
-from cell.camera.software_device import SoftwareRgbd
+from cell.camera.geometry import extrinsics_to_rs
+from cell.camera.software_device import SoftwareRgbd, software_frame, video_stream
 from cell.camera.yuyv import bgr_to_yuyv
 
 
@@ -198,3 +199,42 @@ def test_depth_frames_without_colour_frames_are_counted_as_dropped(small_geometr
         with pytest.raises(RecordingEnded, match="end of recording after 0 frames"):
             camera.next_frame(timeout_s=2.0)
         assert camera.frames_dropped == 5
+
+
+def test_a_recording_with_an_infrared_stream_plays_its_depth_and_colour(small_geometry, scene, tmp_path):
+    """What a D435i's own recording holds (realsense-viewer's): the stereo module's infrared stream beside
+    depth. Only depth and colour are played, each pair exactly, and the other stream costs no frame."""
+    path = tmp_path / "with_infrared.db3"
+    device = rs.software_device()
+    device.register_info(rs.camera_info.name, "D435i with infrared")
+    stereo, rgb = device.add_sensor("Stereo Module"), device.add_sensor("RGB Camera")
+    depth = stereo.add_video_stream(video_stream(rs.stream.depth, rs.format.z16, 2, 0, small_geometry.depth_intrinsics,
+                                                 FPS))
+    infrared = stereo.add_video_stream(video_stream(rs.stream.infrared, rs.format.y8, 1, 2,
+                                                    small_geometry.depth_intrinsics, FPS))
+    color = rgb.add_video_stream(video_stream(rs.stream.color, rs.format.yuyv, 2, 1, small_geometry.color_intrinsics,
+                                              FPS))
+    stereo.add_read_only_option(rs.option.depth_units, float(small_geometry.depth_scale_m))
+    depth.register_extrinsics_to(color, extrinsics_to_rs(small_geometry.depth_to_color))
+    recorder = rs.recorder(str(path), device, False)
+    sensors, sink = list(recorder.query_sensors()), rs.frame_queue(64)
+    for sensor in sensors:
+        sensor.open(sensor.get_stream_profiles())
+        sensor.start(sink)
+    images = [scene.images(number) for number in range(5)]
+    for number, (color_bgr, depth_z16) in enumerate(images):
+        t_ms = number * 1000.0 / FPS
+        stereo.on_video_frame(software_frame(depth, number, t_ms, depth_z16, float(small_geometry.depth_scale_m)))
+        stereo.on_video_frame(software_frame(infrared, number, t_ms, (depth_z16 % 256).astype(np.uint8)))
+        rgb.on_video_frame(software_frame(color, number, t_ms, bgr_to_yuyv(color_bgr)))
+        time.sleep(0.01)
+    for sensor in sensors:
+        sensor.stop()
+        sensor.close()
+    del recorder, sensors  # the recorder writes the end of its file when the last reference goes
+    assert "Infrared" in _topics(path)
+    played = play(path)
+    assert [f.index for f in played] == list(range(5))
+    for frame, (color_bgr, depth_z16) in zip(played, images):
+        np.testing.assert_array_equal(frame.depth_z16, depth_z16)
+        np.testing.assert_array_equal(frame.color_yuyv, bgr_to_yuyv(color_bgr))
