@@ -3,6 +3,8 @@ what they deliver is known once the device has started and its `FrameAssembler` 
 
 from __future__ import annotations
 
+import pyrealsense2 as rs
+
 from cell.camera.frames import FrameAssembler
 from cell.camera.geometry import CameraGeometry
 from cell.camera.source import CameraError, CameraSource
@@ -31,3 +33,8 @@ class AssembledCamera(CameraSource):
             raise CameraError(f"{self.description}: the colour format is known once the camera has started "
                               "(or been probed)")
         return self._assembler.yuyv
+
+
+def device_info(device: rs.device, field: rs.camera_info) -> str:
+    """A camera_info field, or "" where the device does not report it."""
+    return device.get_info(field) if device.supports(field) else ""

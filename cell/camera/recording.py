@@ -25,11 +25,10 @@ from pathlib import Path
 
 import pyrealsense2 as rs
 
-from cell.camera.assembled import AssembledCamera
+from cell.camera.assembled import AssembledCamera, device_info
 from cell.camera.frames import FrameAssembler
 from cell.camera.geometry import geometry_from_profiles
 from cell.camera.pairing import FramesetJoiner, StreamPairer, pair_tolerance_ms
-from cell.camera.pipeline import device_info
 from cell.camera.source import CameraError, CameraLost, RecordingEnded, RecordingError
 from cell.values import Frame
 
