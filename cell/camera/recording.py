@@ -60,6 +60,7 @@ class RecordingCamera(AssembledCamera):
         self._joiner: FramesetJoiner | None = None
         self._ahead: queue.Queue | None = None
         self._stopping = threading.Event()
+        self._pairing = threading.Lock()
         self._end: Exception | None = None
         self._started = 0.0
         self._played = False
@@ -123,11 +124,14 @@ class RecordingCamera(AssembledCamera):
         `_READ_AHEAD` frames behind, which holds the playback)."""
         if self._end is not None or self._stopping.is_set():
             return
-        try:
-            for depth, color in self._pairer.add(frame.get_profile().stream_type(), frame, frame.get_timestamp()):
-                self._hand_over(self._assembler.frame(self._joiner.join(depth, color)))
-        except Exception as exc:  # noqa: BLE001 -- raised to the caller, not lost in librealsense's thread
-            self._hand_over(exc)
+        # librealsense 2.59 calls back one frame at a time; each sensor has a thread of its own, so the lock
+        # keeps the pairing and the order of hand-over whole should two ever run at once
+        with self._pairing:
+            try:
+                for depth, color in self._pairer.add(frame.get_profile().stream_type(), frame, frame.get_timestamp()):
+                    self._hand_over(self._assembler.frame(self._joiner.join(depth, color)))
+            except Exception as exc:  # noqa: BLE001 -- raised to the caller, not lost in librealsense's thread
+                self._hand_over(exc)
 
     def _hand_over(self, item) -> None:
         while not self._stopping.is_set():
