@@ -44,6 +44,7 @@ class StreamPairer:
         self._waiting = {_DEPTH: deque(), _COLOR: deque()}
         self.pairs = 0
         self.edge_drops = 0
+        self.unpaired_depth = 0  # depth frames dropped without a colour frame, wherever they were
         self._depth_since_pair = 0  # depth frames dropped since the last pair
 
     def add(self, stream: rs.stream, frame, timestamp_ms: float) -> list[tuple]:
@@ -60,6 +61,7 @@ class StreamPairer:
                 self._depth_since_pair = 0
             elif t_depth < t_color:  # its colour frame would have come before the colour stream's head
                 depth.popleft()
+                self.unpaired_depth += 1
                 self._depth_since_pair += 1
                 self.edge_drops += self.pairs == 0
             else:
@@ -70,6 +72,7 @@ class StreamPairer:
         """The streams have ended: the frames still waiting will have no partner."""
         trailing = len(self._waiting[_DEPTH]) + (self._depth_since_pair if self.pairs else 0)
         self.edge_drops += trailing
+        self.unpaired_depth += len(self._waiting[_DEPTH])
         self._depth_since_pair = 0
         for frames in self._waiting.values():
             frames.clear()

@@ -175,10 +175,20 @@ class RecordingCamera(AssembledCamera):
                 return self._ahead.get_nowait()  # handed over before the playback stopped
             except queue.Empty:
                 self._pairer.finish()
-                return RecordingEnded(f"{self.path}: end of recording after {self._assembler.delivered} frames")
+                return RecordingEnded(f"{self.path}: end of recording after {self._assembler.delivered} frames"
+                                      + self._unpaired_note())
         if time.monotonic() >= deadline:
             raise CameraLost(self.description, wait_s)
         return None
+
+    def _unpaired_note(self) -> str:
+        """What the operator needs to know of frames that found no partner (streams on different clocks,
+        a stream that stopped recording), or ""."""
+        n = self._pairer.unpaired_depth
+        if n == 0:
+            return ""
+        return (f"; {n} depth frame{'s' if n != 1 else ''} found no colour frame within "
+                f"{self._pairer.tolerance_ms:.1f} ms of its timestamp")
 
     def stop(self) -> None:
         self._stopping.set()  # a callback waiting to hand a frame over returns

@@ -44,6 +44,7 @@ def test_a_frame_whose_partner_is_missing_is_dropped_and_counted_at_the_edges():
     assert pairer.edge_drops == 1  # depth 0; depth 2 is a gap in the delivered numbers
     pairer.finish()
     assert pairer.edge_drops == 2  # and depth 5
+    assert pairer.unpaired_depth == 3
 
 
 def test_the_slower_stream_pairs_with_the_nearest_frame_of_the_faster():

@@ -196,7 +196,8 @@ def test_depth_frames_without_colour_frames_are_counted_as_dropped(small_geometr
     record(small_geometry, scene, path, 5)
     _without(path, "Color_0", keep_stream=True)  # the colour stream is described, its frames are gone
     with RecordingCamera(path) as camera:
-        with pytest.raises(RecordingEnded, match="end of recording after 0 frames"):
+        with pytest.raises(RecordingEnded, match="end of recording after 0 frames; 5 depth frames found no colour "
+                                                 "frame within 16.7 ms of its timestamp"):
             camera.next_frame(timeout_s=2.0)
         assert camera.frames_dropped == 5
 
