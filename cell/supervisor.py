@@ -262,8 +262,8 @@ class Supervisor:
             self._check_interrupt()
             try:
                 frame = parts.camera.next_frame(timeout_s)
-            except RecordingEnded:
-                self.stop_reason = f"recording ended after {self.telemetry.frames} frames"
+            except RecordingEnded as ended:
+                self.stop_reason = f"recording ended after {self.telemetry.frames} frames{ended.detail}"
                 self._note("info", self.stop_reason)
                 self.recording_ended()
                 return

@@ -175,8 +175,8 @@ class RecordingCamera(AssembledCamera):
                 return self._ahead.get_nowait()  # handed over before the playback stopped
             except queue.Empty:
                 self._pairer.finish()
-                return RecordingEnded(f"{self.path}: end of recording after {self._assembler.delivered} frames"
-                                      + self._unpaired_note())
+                return RecordingEnded(f"{self.path}: end of recording after {self._assembler.delivered} frames",
+                                      self._unpaired_note())
         if time.monotonic() >= deadline:
             raise CameraLost(self.description, wait_s)
         return None

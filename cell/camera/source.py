@@ -45,7 +45,11 @@ class RecordingError(CameraError):
 
 
 class RecordingEnded(CameraError):
-    """Playback reached the end of the recording."""
+    """Playback reached the end of the recording; `detail` ("" or "; ...") says what of it was not played."""
+
+    def __init__(self, message: str, detail: str = ""):
+        self.detail = detail
+        super().__init__(message + detail)
 
 
 def check_processing(processing: str) -> str:

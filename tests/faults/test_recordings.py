@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from cell.job import load_job
 from cell.joblog import read_log
 from cell.rapid.simulator import Faults
 from cell_harness import WatchedProcess
@@ -52,3 +53,31 @@ def test_a_robot_fault_ends_the_job_and_its_simulator_process(cell, recording):
     assert isinstance(run.simulator, WatchedProcess) and not run.simulator.alive
     assert run.simulator.commands and len(run.simulator.commands) == 4  # the fifth request was dropped unanswered
     assert read_log(run.log).seal.outcome == "faulted"
+
+
+def test_frames_of_a_recording_without_their_colour_are_named_in_the_jobs_end(cell, recording, tmp_path):
+    """Two frames' colour images lost from the recording: the job still ends done, with the others tracked,
+    and its last line says what was not played and why."""
+    import shutil
+    import sqlite3
+
+    cut = tmp_path / "two_colours_lost.db3"
+    shutil.copy(recording, cut)
+    with sqlite3.connect(cut) as db:
+        color = "SELECT id FROM topics WHERE name LIKE '%/Color_0/image/%'"
+        stamps = [t for (t,) in db.execute(f"SELECT DISTINCT timestamp FROM messages WHERE topic_id IN ({color}) "
+                                           "ORDER BY timestamp")]
+        assert len(stamps) == 12
+        for stamp in stamps[5:7]:
+            db.execute(f"DELETE FROM messages WHERE timestamp = ? AND topic_id IN ({color})", (stamp,))
+    run = cell.run("--camera", cut, duration_s=None)
+    assert run.code == 0, (run.outcome.out, run.outcome.err)
+    log = read_log(run.log)
+    tolerance_ms = 500.0 / load_job(MAIN_JOB).camera.fps
+    assert run.message == (f"cell: done: recording ended after {len(log.frames)} frames; 2 depth frames found no "
+                           f"colour frame within {tolerance_ms:.1f} ms of its timestamp")
+    assert run.delivered == list(range(10))
+    period_ms = 1000.0 / load_job(MAIN_JOB).camera.fps  # the recording's rate
+    played = [round(f.timestamp_ms / period_ms) for f in log.frames]  # the recorded frame numbers
+    assert played == [n for n in range(12) if n not in (5, 6)][-len(log.frames):]
+    assert log.seal.outcome == "done"
