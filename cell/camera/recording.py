@@ -13,7 +13,9 @@ thread and assembles each pair there (processing, copying the pixels out), a few
 frames ahead of the caller at most: the caller's `next_frame` only takes the next
 one, and waits for it as long as a recording may take (a busy machine delays a
 frame, it does not lose it). Playback reports "stopped" only after the callback
-of the last frame has returned.
+of the last frame has returned (librealsense 2.59, measured with a callback that
+sleeps: each frame's callback returns before the next frame is read); a frame
+handed over just before is still taken (`_after_empty_wait`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ _READ_AHEAD = 3
 _FRAME_TIMEOUT_S = 10.0
 #: How long a playback that has not begun playing yet may report "stopped" before that means an empty recording.
 _START_S = 2.0
+#: The streams a recording must hold, as an operator's message names them.
 _STREAMS = {rs.stream.depth: "depth", rs.stream.color: "colour"}
 
 
