@@ -7,8 +7,9 @@ DLO: a mask pixel farther than half of `BLOB_WIDTH` from the mask's edge, measur
 in metres at the pixel's own depth, lies inside something wider than that, and its
 disc belongs to the object. The object is every mask pixel within that radius (and
 a `MARGIN` for its fringe) of such a core pixel, the morphological opening of the
-mask rebuilt from its core; the DLO's own stretches leading into it stay, and the
-stretch it hides is bridged as any hidden stretch is.
+mask rebuilt from its core, with the corners the opening rounds off (pieces of the mask
+left wholly within sqrt(2) of that radius); the DLO's own stretches leading into it stay,
+and the stretch it hides is bridged as any hidden stretch is.
 
 The object is measured whole: on the colour mask of every pixel, whatever its depth,
 closed as the band's mask is. The band cuts an object that rises out of it (a box
@@ -33,7 +34,7 @@ import cv2
 import numpy as np
 
 from cell.tracker.depth import BandImage
-from cell.tracker.roi import Roi, doubled, halved, placed
+from cell.tracker.roi import Roi, bbox, doubled, halved, placed
 from cell.tracker.segment import closing
 
 #: an object is a blob where it is wider than this many DLO diameters ...
@@ -90,4 +91,33 @@ def blob_mask(contour_mask: np.ndarray, colour_half: np.ndarray, roi: Roi, band:
     to_core_px = cv2.distanceTransform(np.where(core > 0, np.uint8(0), np.uint8(255)), cv2.DIST_L2,
                                        cv2.DIST_MASK_PRECISE)
     blob = np.where((to_core_px <= radius_px) & (contour_mask > 0), np.uint8(255), np.uint8(0))
-    return blob
+    return cv2.bitwise_or(blob, _corners(contour_mask, blob, to_core_px <= radius_px * np.sqrt(2.0)))
+
+
+def _corners(contour_mask: np.ndarray, blob: np.ndarray, zone: np.ndarray) -> np.ndarray:
+    """The pieces of the contour mask that the blob leaves and that lie wholly within `zone`
+    (the blob's core grown by sqrt(2) times the blob's radius), uint8 255.
+
+    The opening rounds a square corner off: a box's corners stay in the mask, up to
+    (sqrt(2) - 1) of the radius beyond the rebuilt disc (a box on the twist's coil: 20 to 100
+    px a frame, 19 to 47 mm from the DLO, the fresh chain drawn towards them). Growing the
+    disc by sqrt(2) would take them, and the DLO's own stretches leading into the box with
+    them (the loop with a box of its colour on it: 2.3 to 3.4 mm mean). A corner is a piece
+    with no pixel beyond the zone; the DLO leaving the box reaches out of it."""
+    rest = cv2.bitwise_and(contour_mask, cv2.bitwise_not(blob))
+    out = np.zeros_like(blob)
+    near = cv2.bitwise_and(rest, zone.view(np.uint8))
+    # a corner lies in the box round the mask's pixels in the zone; on the box grown by a pixel, no
+    # pixel of the mask is in the zone, so a piece that the box cuts shows there that it reaches out
+    box = bbox(near).grow(1, rest.shape[1], rest.shape[0])
+    if box.empty:
+        return out
+    sl = box.slices()
+    count, labels = cv2.connectedComponents(rest[sl], connectivity=8)
+    if count <= 1:
+        return out
+    reaching_out = np.zeros(count, bool)
+    reaching_out[labels[(rest[sl] > 0) & ~zone[sl]]] = True
+    reaching_out[0] = True  # the background
+    out[sl] = np.where(reaching_out[labels], np.uint8(0), np.uint8(255))
+    return out
