@@ -111,7 +111,7 @@ class Log(Protocol):
     def write_shape(self, shape: Shape) -> None: ...
     def write_transition(self, source: str, dest: str, trigger: str) -> None: ...
     def write_event(self, level: str, text: str) -> None: ...
-    def flush(self) -> None: ...
+    def flush(self, wait: bool = False) -> None: ...
     def seal(self, outcome: str, exit_code: int) -> None: ...
 
 
@@ -313,7 +313,12 @@ class Supervisor:
         else:
             self._note("warning", "robot link not usable: SHUTDOWN not sent (the robot's watchdog "
                                   "stops the arms)")
-        for step, action in (("close robot link", robot.close), ("stop camera", self.parts.camera.stop)):
+        # what the log holds reaches the operating system before the camera's native teardown, which
+        # can take the process down (librealsense's playback once did, in a thread of its own): the
+        # frames and the SHUTDOWN then survive it, and only the seal is missing
+        for step, action in (("close robot link", robot.close),
+                             ("hand the log to the operating system", lambda: log.flush(wait=True)),
+                             ("stop camera", self.parts.camera.stop)):
             try:
                 action()
             except Exception as exc:

@@ -190,9 +190,12 @@ class Cell:
 
 
 def start_cell_process(job: Path, log_dir: Path, calibration: Path, robot: tuple[str, int],
-                       duration_s: float | None = None) -> subprocess.Popen:
-    """`cell run` in its own process against a robot at `robot` (host, port), as from a terminal."""
-    argv = [sys.executable, "-m", "cell.cli", "run", str(job), "--robot", f"{robot[0]}:{robot[1]}", "--no-dashboard",
+                       duration_s: float | None = None, before: str | None = None) -> subprocess.Popen:
+    """`cell run` in its own process against a robot at `robot` (host, port), as from a terminal;
+    `before`: Python source run in that process first (a fault to inject)."""
+    entry = ["-m", "cell.cli"] if before is None else ["-c", f"{before}\nimport sys\nfrom cell.cli import main\n"
+                                                             "sys.exit(main())"]
+    argv = [sys.executable, *entry, "run", str(job), "--robot", f"{robot[0]}:{robot[1]}", "--no-dashboard",
             "--log-dir", str(log_dir), "--calibration", str(calibration)]
     if duration_s is not None:
         argv += ["--duration", str(duration_s)]

@@ -88,6 +88,36 @@ def test_sigkill_leaves_a_readable_log_and_the_robot_stops_the_arms(after_s, tmp
     assert replayed.code == 0, replayed.out + replayed.err  # the recorded frames replay identically
 
 
+#: the camera's native teardown taking the process down, as librealsense's playback once did in a
+#: thread of its own: a segmentation fault while the camera stops
+CRASH_IN_CAMERA_STOP = """
+import os, signal
+import cell.camera.synthetic
+cell.camera.synthetic.SyntheticCamera.stop = lambda self: os.kill(os.getpid(), signal.SIGSEGV)
+"""
+
+
+def test_a_crash_as_the_camera_stops_keeps_every_frame_and_the_shutdown(tmp_path, calibration_file):
+    """The camera stops after the robot's SHUTDOWN. What the log holds is on the operating system
+    by then, so a crash there loses nothing recorded: every frame the robot answered for, and the
+    SHUTDOWN sent, are in the log, which lacks only its seal (audit: the cut and the missing seal)."""
+    with RobotSimulator(load_job(MAIN_JOB)) as simulator:
+        child = start_cell_process(MAIN_JOB, tmp_path / "logs", calibration_file, simulator.address, duration_s=2,
+                                   before=CRASH_IN_CAMERA_STOP)
+        try:
+            _, err = child.communicate(timeout=120)
+        finally:
+            if child.poll() is None:
+                child.kill()
+        assert child.returncode == -signal.SIGSEGV, (child.returncode, err)
+        assert simulator.wait_shutdown(5.0)
+        frames_answered = [r.command for r in simulator.replies].count(CMD_GRIPPERS) - 1
+    contents = read_log(next((tmp_path / "logs").glob("*.mcap")))
+    assert contents.seal is None
+    assert frames_answered > 10 and len(contents.frames) == frames_answered
+    assert any("SHUTDOWN sent" in event.text for event in contents.events), contents.events[-3:]
+
+
 def test_a_signal_while_the_cell_is_assembled_is_kept(cell, monkeypatch):
     """SIGTERM before the supervisor exists: the job still ends interrupted, sealed, nothing connected."""
     real_assemble = run_module.assemble
