@@ -413,14 +413,15 @@ def test_a_box_of_its_colour_the_band_cuts_is_measured_whole(cut):
 @pytest.mark.parametrize("lift_m", [0.04, 0.018])
 def test_nothing_of_a_box_of_its_colour_is_left_in_the_mask_to_its_corners(lift_m):
     """The box of the DLO's colour 4 cm above the S, and resting on it: every pixel the blob check
-    leaves in the contour mask lies within 10 mm of the DLO's axis (its radius, the stereo
+    leaves for the cloud lies within 10 mm of the DLO's axis (its radius, the stereo
     depth's noise). The blob, the opening rebuilt from its core, rounds the box's corners off;
     the pieces of the mask left wholly within sqrt(2) of its radius are corners and go with it
     (4 cm above: 6 pixels 65 mm from the DLO stayed, a voxel beside the S)."""
+    import cv2
+
     from cell.tracker.blobs import blob_mask
-    from cell.tracker.cloud import deproject_pixels
+    from cell.tracker.cloud import cloud_pixels, deproject_pixels
     from cell.tracker.depth import band_image
-    from cell.tracker.roi import placed
     from cell.tracker.segment import colour_mask, segment
 
     rig, frames, length = still_s(3)
@@ -434,12 +435,9 @@ def test_nothing_of_a_box_of_its_colour_is_left_in_the_mask_to_its_corners(lift_
                      band_raw[0], frame.color_intrinsics.fx, frame.depth_scale_m, p.dlo_diameter_m,
                      p.closing_kernel_px)
     assert blob is not None and np.count_nonzero(blob) > 2000
-    ys, xs = np.nonzero(seg.contour_mask & ~blob)
-    depth_raw = placed(band.depth_raw, band.roi, seg.roi)[ys, xs]
-    seen = depth_raw > 0
-    assert seen.sum() > 2000  # the S itself
-    points = deproject_pixels(frame.color_intrinsics, (xs[seen] + seg.roi.x0).astype(float),
-                              (ys[seen] + seg.roi.y0).astype(float), depth_raw[seen], frame.depth_scale_m)
+    u, v, depth_raw = cloud_pixels(seg, band, cv2.bitwise_not(blob))  # what the cloud is made of
+    assert len(u) > 2000  # the S itself
+    points = deproject_pixels(frame.color_intrinsics, u, v, depth_raw, frame.depth_scale_m)
     off_mm = ts.distance_to_polyline(points, truth) * 1e3
     assert off_mm.max() < 10.0, (int((off_mm >= 10.0).sum()), off_mm.max())
 
