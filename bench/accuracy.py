@@ -1,12 +1,13 @@
 """The scoreboard: accuracy against the simulated cell's truth and time per frame, per job, scenario and method.
 
-    ./dev bench accuracy [--frames 30] [--workers N | --scheduler ADDRESS | --no-dask]
+    ./dev bench accuracy [--frames 30 | --rate HZ] [--workers N | --scheduler ADDRESS | --no-dask]
                          [--jobs NAME ...] [--scenarios NAME ...] [--methods NAME ...]
 
 For every job in jobs/ and every scenario (bench/scoreboard/scenarios.py: clean, a hand
 sliding along the DLO, a box on it, the arm over one end, a box of the DLO's colour above
 it, one touching it without and with a reference run, same-kind DLOs on the table; the
-DLO4-6 jobs carry the translucent hoses' depth holes), renders the run's frames on the
+DLO4-6 jobs carry the translucent hoses' depth holes), renders the run's frames (30 per
+run, or with --rate HZ at that rate, as `cell run` tracks them at the camera's) on the
 simulated cell (robot simulator trajectory and residual error, synthetic D435i through
 pyrealsense2's software device, ArUco calibration), runs every method on the same frames
 (bench/scoreboard/methods.py: the thesis, each improvement alone, the job's default, the
@@ -64,9 +65,9 @@ SCENARIO_GROUPS = (
      ("default", "-outliers", "-axis", "-gate", "-blobs", "default+band", "cpd")))
 
 
-def run(job_paths, scenario_names, method_names, frames, workers=None, scheduler=None, dask=True):
+def run(job_paths, scenario_names, method_names, frames, workers=None, scheduler=None, dask=True, rate_hz=None):
     """Every job x scenario as one task, on Dask (a local cluster or `scheduler`) or in this process."""
-    tasks = parallel.tasks_for(job_paths, scenario_names, method_names, frames)
+    tasks = parallel.tasks_for(job_paths, scenario_names, method_names, frames, rate_hz)
 
     def progress(done):
         print(f"  {done.task.name}: {len(done.records)} frame results in {done.seconds:.0f} s", flush=True)
@@ -110,7 +111,10 @@ def tables(records, scenarios, methods):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--frames", type=int, default=30, help="frames per run, evenly along path and hold")
+    sampling = parser.add_mutually_exclusive_group()
+    sampling.add_argument("--frames", type=int, default=30, help="frames per run, evenly along path and hold")
+    sampling.add_argument("--rate", type=float, default=None, metavar="HZ",
+                          help="frames evenly along path and hold at least this often (30: the camera's rate)")
     parser.add_argument("--workers", type=int, default=parallel.default_workers(),
                         help="worker processes of the local Dask cluster, each pinned to a core (default: one per core)")
     parser.add_argument("--scheduler", help="address of a running Dask scheduler to use instead of a local cluster")
@@ -134,17 +138,16 @@ def main():
     docs = args.docs or (ROOT / "docs" / "results.md" if full else None)
     t0 = time.perf_counter()
     print(f"accuracy bench: {len(job_paths)} jobs x {len(scenarios)} scenarios x {len(methods)} methods, "
-          f"{args.frames} frames per run, " + (f"from {args.from_csv}" if args.from_csv else
-                                                  "in this process" if args.no_dask else
-                                                  f"on Dask at {args.scheduler}" if args.scheduler else
-                                                  f"on a local Dask cluster of {args.workers} workers"))
+          + (f"frames at {args.rate:g} Hz, " if args.rate else f"{args.frames} frames per run, ")
+          + (f"from {args.from_csv}" if args.from_csv else "in this process" if args.no_dask else
+             f"on Dask at {args.scheduler}" if args.scheduler else f"on a local Dask cluster of {args.workers} workers"))
     if args.from_csv:
         records = read_csv(args.from_csv)
         shapes = last_shapes.load(_shapes_path(args.from_csv))
         args.frames = 1 + max(r.k for r in records)
     else:
         results = run(job_paths, [s.name for s in scenarios], [m.name for m in methods], args.frames, args.workers,
-                      args.scheduler, not args.no_dask)
+                      args.scheduler, not args.no_dask, args.rate)
         records, shapes = parallel.records_of(results), [done.last for done in results]
         write_csv(records, args.csv)
         last_shapes.save(shapes, _shapes_path(args.csv))
@@ -158,7 +161,8 @@ def main():
     print(f"default tracker outside {report.MEAN_BOUND_MM:g} mm mean / {report.MAX_BOUND_MM:g} mm max on "
           f"{len(misses)} bounded runs" + (": " + ", ".join(f"{j}/{s}" for j, s in misses) if misses else ""))
     if docs is not None:
-        write_docs(docs, records, shapes, runs, out, scenarios, methods, args.frames)
+        write_docs(docs, records, shapes, runs, out, scenarios, methods, _command(args, docs, full),
+                   f"frames at {args.rate:g} Hz" if args.rate else f"{args.frames} frames")
         print(f"wrote {docs} and its figures")
     return 0
 
@@ -167,24 +171,40 @@ def _shapes_path(csv: Path) -> Path:
     return csv.with_name(csv.stem + "_last_shapes.npz")
 
 
-def write_docs(docs: Path, records, shapes, runs, out, scenarios, methods, frames) -> None:
-    figures = docs.parent / "results"
+def _command(args, docs: Path, full: bool) -> str:
+    """The command line that runs this again and writes `docs`."""
+    line = COMMAND + (f" --rate {args.rate:g}" if args.rate else "" if args.frames == 30 else f" --frames {args.frames}")
+    for flag, names in (("--jobs", args.jobs), ("--scenarios", args.scenarios), ("--methods", args.methods)):
+        line += f" {flag} {' '.join(names)}" if names else ""
+    if not full:
+        line += f" --docs {docs.resolve().relative_to(ROOT) if docs.resolve().is_relative_to(ROOT) else docs}"
+    return line
+
+
+def _shown(methods, names):
+    """The methods of `names` that ran; the default stands for the curve model (the same tracker)
+    where only it ran."""
+    ran = {m.name for m in methods}
+    wanted = [("default" if n == "curve" and n not in ran else n) for n in names]
+    return [m for m in methods if m.name in wanted]
+
+
+def write_docs(docs: Path, records, shapes, runs, out, scenarios, methods, command: str, per_run: str) -> None:
+    figures = docs.with_suffix("")  # docs/results.md: docs/results/
     figures.mkdir(parents=True, exist_ok=True)
     by_name = {m.name: m for m in methods}
     groups = [(title, [by_name[n] for n in names if n in by_name]) for title, names in SCENARIO_GROUPS]
     plots.scenario_errors(runs, scenarios, [g for g in groups if g[1]], figures / plots.SCENARIO_PLOT)
     shown = [s for s in FRAMES_SCENARIOS if s in {x.name for x in scenarios}]
-    plots.frame_errors(records, FRAMES_JOB, shown, [m for m in methods if m.name in FRAMES_METHODS],
-                       figures / plots.FRAMES_PLOT)
+    plots.frame_errors(records, FRAMES_JOB, shown, _shown(methods, FRAMES_METHODS), figures / plots.FRAMES_PLOT)
     plots.latency(records, methods, figures / plots.LATENCY_PLOT)
     experiments = dict((r.job, r.experiment) for r in records)
     drawn = [s for s in shapes if s.scenario == "clean" and experiments.get(s.job) in SHAPE_EXPERIMENTS]
     if drawn:
-        plots.shapes_tracked(drawn, [m for m in methods if m.name in SHAPES_METHODS], figures / plots.SHAPES_PLOT)
+        plots.shapes_tracked(drawn, _shown(methods, SHAPES_METHODS), figures / plots.SHAPES_PLOT)
     blocks = {t.name: report.markdown(t) for t in out}
-    blocks["command"] = (f"    {COMMAND}" + ("" if frames == 30 else f" --frames {frames}")
-                         + f"\n\n{len(records)} frame results: {len({r.job for r in records})} jobs x "
-                         f"{len(scenarios)} scenarios x {len(methods)} methods x {frames} frames.")
+    blocks["command"] = (f"    {command}\n\n{len(records)} frame results: {len({r.job for r in records})} jobs x "
+                         f"{len(scenarios)} scenarios x {len(methods)} methods x {per_run}.")
     update_blocks(docs, blocks)
 
 

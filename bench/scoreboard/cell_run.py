@@ -41,6 +41,12 @@ def run_length_s(job: Job) -> float:
     return Trajectory(job).duration_s + job.motion.hold_s
 
 
+def frames_at(rate_hz: float, run_s: float) -> int:
+    """How many frames, evenly spaced from the start to the end of a run of `run_s`, come at
+    least `rate_hz` apart (both ends included)."""
+    return int(np.ceil(run_s * rate_hz - 1e-9)) + 1
+
+
 #: how far the DLO's direction where a gripper holds it may lie from the gripper's own axis
 #: (a cable seated a little askew in the fingers), fixed for each gripper in a run
 GRASP_ERROR_DEG = 3.0

@@ -38,6 +38,7 @@ class Task:
     scenario: str
     methods: tuple[str, ...]
     frames: int
+    rate_hz: float | None = None  # frames at this rate over each run instead of `frames`
 
     @property
     def name(self) -> str:
@@ -56,16 +57,16 @@ def records_of(results: list[Done]) -> list[FrameRecord]:
     return [record for done in results for record in done.records]
 
 
-def tasks_for(job_paths, scenario_names, method_names, frames) -> list[Task]:
+def tasks_for(job_paths, scenario_names, method_names, frames, rate_hz: float | None = None) -> list[Task]:
     """Every job x scenario, jobs outermost (the records' order)."""
-    return [Task(str(p), s, tuple(method_names), frames) for p in job_paths for s in scenario_names]
+    return [Task(str(p), s, tuple(method_names), frames, rate_hz) for p in job_paths for s in scenario_names]
 
 
 def evaluate(task: Task) -> Done:
     start = time.perf_counter()
     last: list[LastShapes] = []
     records = evaluate_job(task.job_path, [SCENARIOS[task.scenario]], [METHODS[m] for m in task.methods],
-                           task.frames, last)
+                           task.frames, last, task.rate_hz)
     return Done(task, records, last[0], time.perf_counter() - start)
 
 

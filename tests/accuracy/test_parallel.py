@@ -3,6 +3,9 @@
 import math
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 from bench.scoreboard import parallel
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,3 +43,21 @@ def test_a_running_scheduler_gets_the_tasks():
         remote = parallel.run_on_dask(tasks, scheduler=cluster.scheduler_address)
         assert len(cluster.scheduler.workers) == 1  # the caller's cluster is still up: not closed by the run
     assert _accuracy(parallel.records_of(remote)) == _accuracy(parallel.records_of(parallel.run_in_process(tasks)))
+
+
+def test_a_rate_takes_each_runs_frames_that_often_from_its_start_to_its_end():
+    """--rate: as many frames as each job's run needs at that rate (a 6 s and a 4.3 s run), not
+    one count for all."""
+    from bench.scoreboard.cell_run import frames_at, run_length_s
+    from cell.job import load_job
+
+    jobs = [ROOT / "jobs" / "loop_dlo7.yaml", ROOT / "jobs" / "sinusoid_2d_dlo1.yaml"]
+    done = parallel.run_in_process(parallel.tasks_for(jobs, ["clean"], ["thesis"], 3, rate_hz=2.0))
+    for d, job in zip(done, jobs):
+        run_s = run_length_s(load_job(job))
+        assert 4.0 < run_s < 7.0
+        times = np.array([r.t_s for r in d.records])
+        assert len(times) == frames_at(2.0, run_s) == int(np.ceil(2.0 * run_s)) + 1
+        assert times[0] == 0.0 and times[-1] == pytest.approx(run_s)
+        assert np.diff(times).max() <= 0.5 + 1e-9
+    assert frames_at(30.0, 10.0) == 301
