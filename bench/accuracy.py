@@ -62,7 +62,7 @@ SCENARIO_GROUPS = (
     ("Each improvement alone over the thesis; bars: mean over the jobs, ticks: the worst job",
      ("thesis", "+outliers", "+axis", "+band", "+gate", "default")),
     ("The default with one improvement taken out (or the band added), and the CPD peer",
-     ("default", "-outliers", "-axis", "-gate", "-blobs", "default+band", "cpd")))
+     ("default", "-outliers", "-axis", "-gate", "-blobs", "-stiffness", "default+band", "cpd")))
 
 
 def run(job_paths, scenario_names, method_names, frames, workers=None, scheduler=None, dask=True, rate_hz=None):

@@ -1,14 +1,25 @@
 """The DLOs of the thesis (table 3.2) with their HSV thresholds (table 6.1).
 
-`rigidity_pa` is the order of magnitude the thesis gives (Young's modulus, Pa);
-the simulated cell derives the rod's bending stiffness from it and the diameter.
+`rigidity_pa` is the order of magnitude the thesis gives (Young's modulus, Pa,
+table 3.2: low ~1e6 Pa, middle ~1e7 Pa, high > 1e7 Pa). A cable is a composite
+(copper strands, insulation, braid) whose effective bending modulus is well above
+its jacket's; `EFFECTIVE_MODULUS_SCALE` maps the catalogue value to the modulus of
+a solid rod of the same diameter that bends like the cable. It is one number for
+all DLOs, set so the simulated shapes show the height variations the thesis
+measured (chapter 6): it keeps the catalogue's order of stiffness. The simulated
+cell's rod model bends by `bending_stiffness_nm2`; the tracker's curve model bends
+its chain by `bending_length_m`.
 `color_bgr` is the base colour the synthetic camera renders the DLO with, chosen
 inside the DLO's HSV band so that the thesis's thresholds segment it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+GRAVITY_M_S2 = 9.81
+EFFECTIVE_MODULUS_SCALE = 12.0
 
 
 @dataclass(frozen=True)
@@ -24,6 +35,22 @@ class Dlo:
     translucent: bool = False
     reflective: bool = False
     linear_density_kg_m: float = 0.05
+
+    @property
+    def bending_stiffness_nm2(self) -> float:
+        """EI (N m^2): effective modulus times the second moment of area of a solid round rod."""
+        second_moment_m4 = math.pi * self.diameter_m ** 4 / 64.0
+        return EFFECTIVE_MODULUS_SCALE * self.rigidity_pa * second_moment_m4
+
+    @property
+    def weight_n_m(self) -> float:
+        """Weight per unit length (N/m)."""
+        return self.linear_density_kg_m * GRAVITY_M_S2
+
+    @property
+    def bending_length_m(self) -> float:
+        """(EI / w)^(1/3): spans much longer than this hang like a chain, shorter ones stay straight."""
+        return (self.bending_stiffness_nm2 / self.weight_n_m) ** (1.0 / 3.0)
 
 
 CATALOGUE: dict[str, Dlo] = {

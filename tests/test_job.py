@@ -83,3 +83,27 @@ def test_the_dlo_axes_default_to_the_tool_x_axis_and_null_asks_for_none():
     text = MAIN.read_text().replace("  left_mm: [-10.0, 25.0, 0.0]\n",
                                     "  left_mm: [-10.0, 25.0, 0.0]\n  right_dlo_axis_tool: null\n")
     assert parse_job(text, "free.yaml").grip_offsets.dlo_axes_tool() is None
+
+
+def test_the_chain_bends_by_the_dlos_own_stiffness_unless_the_job_says():
+    """A job's tracker takes the DLO's bending length (EI / weight)^(1/3) from the catalogue, as
+    the rod model's hanging cantilever does; a job that sets it keeps its own."""
+    from cell.dlos import CATALOGUE
+    from cell.tracker.curve import BENDING_REFERENCE_M, bending_weight
+
+    hose, cable = load_job(MAIN.parent / "quadratic_dlo4.yaml"), load_job(MAIN.parent / "loop_dlo7.yaml")
+    dlo4 = CATALOGUE["DLO4"]
+    assert hose.tracker.dlo_bending_length_m == dlo4.bending_length_m
+    assert dlo4.bending_length_m ** 3 == pytest.approx(dlo4.bending_stiffness_nm2 / (dlo4.linear_density_kg_m * 9.81))
+    # the stiff hose bends its chain by the cube of its length over the reference; the cable as tuned
+    assert bending_weight(hose.tracker) == pytest.approx(
+        hose.tracker.curve_bending * (dlo4.bending_length_m / BENDING_REFERENCE_M) ** 3)
+    assert 10.0 < bending_weight(hose.tracker) < 20.0
+    assert cable.tracker.dlo_bending_length_m < BENDING_REFERENCE_M
+    assert bending_weight(cable.tracker) == cable.tracker.curve_bending == 3.0
+    assert bending_weight(cable.tracker.replace(dlo_bending_length_m=None)) == 3.0
+    text = (MAIN.parent / "quadratic_dlo4.yaml").read_text()
+    own = parse_job(text.replace("tracker:\n", "tracker:\n  dlo_bending_length_m: 0.3\n"), "own.yaml")
+    assert own.tracker.dlo_bending_length_m == 0.3 and bending_weight(own.tracker) == 3.0
+    with pytest.raises(JobError, match="dlo_bending_length_m"):
+        parse_job(text.replace("tracker:\n", "tracker:\n  dlo_bending_length_m: -1\n"), "bad.yaml")

@@ -10,9 +10,10 @@
   orientation with a 3 degree grasp error, bench/scoreboard/cell_run.py);
 - `curve`, `polynomial`: the default with the curve shape model (cell.tracker.curve) or the
   polynomials (the jobs whose shapes no polynomial follows choose the curve);
-- `-outliers`, `-axis`, `-gate`, `-blobs`, `-farther`: the default with one improvement taken out
-  (`-farther`: depth holes filled from the left, librealsense's mode 0, where the curve model's
-  default takes a run's farther end, cell.tracker.holes); `default+band`: the default with the
+- `-outliers`, `-axis`, `-gate`, `-blobs`, `-farther`, `-stiffness`: the default with one improvement
+  taken out (`-farther`: depth holes filled from the left, librealsense's mode 0, where the curve
+  model's default takes a run's farther end, cell.tracker.holes; `-stiffness`: the chain bending
+  alike for every DLO, as for the Ethernet cable, not stiffer for the stiffer hoses); `default+band`: the default with the
   adaptive depth band added (it did not earn its place in the default);
 - `positions-only`: the default with grip points only, no directions: what `cell run` gets from a
   protocol version 1 controller, or for a job whose grip does not fix the DLO's direction;
@@ -33,6 +34,7 @@ import numpy as np
 
 from cell.job import Job
 from cell.tracker import PRESETS, Tracker, TrackerParams, reference_masks
+from cell.tracker.curve import BENDING_REFERENCE_M
 from cell.values import Calibration
 
 #: the project tracker before the improvements: the grippers' fitting frame, the rest the thesis's
@@ -83,6 +85,8 @@ METHODS = (
     Method("-blobs", "default, keeping what of the DLO's colour is wider than the DLO", _job_params(blobs=PLAIN["blobs"])),
     Method("-farther", "default, a run of depth holes filled from its left end (librealsense's mode 0) rather than "
            "its farther end", _job_params(hole_filling="left")),
+    Method("-stiffness", "default, every DLO's chain bending like the Ethernet cable's (curve_bending alone, not "
+           "scaled by the DLO's bending length)", _job_params(dlo_bending_length_m=BENDING_REFERENCE_M)),
     Method("default+band", "default and the adaptive depth band (not the default: see docs/results.md)",
            _job_params(depth_band="adaptive")),
     Method("positions-only", "default, the replies without the DLO's direction at each grip point (a protocol "

@@ -14,7 +14,6 @@ import numpy as np
 
 from cell.dlos import Dlo
 from cell.job import TABLE_Z_BASE_M
-from cell.sim.material import bending_stiffness_nm2, gravity_length_m, weight_n_m
 
 SAMPLE_SPACING_M = 0.01
 #: a cantilever deflecting more than this fraction of its length is no longer "small deflection"
@@ -30,12 +29,12 @@ def free_end_base(dlo: Dlo, free_length_m: float, right_clamp_base: np.ndarray) 
     rest_z = TABLE_Z_BASE_M + dlo.diameter_m / 2.0
     drop_m = start[2] - rest_z
     s = np.linspace(0.0, free_length_m, max(2, int(np.ceil(free_length_m / SAMPLE_SPACING_M)) + 1))
-    deflection = weight_n_m(dlo) * s**2 * (6 * free_length_m**2 - 4 * free_length_m * s + s**2) / (
-        24.0 * bending_stiffness_nm2(dlo))
+    deflection = dlo.weight_n_m * s**2 * (6 * free_length_m**2 - 4 * free_length_m * s + s**2) / (
+        24.0 * dlo.bending_stiffness_nm2)
     cantilever = start + s[:, None] * outward - deflection[:, None] * np.array([0.0, 0.0, 1.0])
     if deflection[-1] < _CANTILEVER_LIMIT * free_length_m and cantilever[:, 2].min() > rest_z:
         return cantilever
-    return _hang_and_lie(start, outward, drop_m, rest_z, free_length_m, gravity_length_m(dlo))
+    return _hang_and_lie(start, outward, drop_m, rest_z, free_length_m, dlo.bending_length_m)
 
 
 def _hang_and_lie(start, outward, drop_m, rest_z, free_length_m, gravity_length) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from cell.dlos import Dlo
-from cell.sim.material import bending_stiffness_nm2, torsional_stiffness_nm2, weight_n_m
+from cell.sim.material import torsional_stiffness_nm2
 from cell.sim.twist import twist_angle_rad, twist_gradient
 
 
@@ -25,9 +25,9 @@ class RodProblem:
                  twist_guess_rad: float = 0.0):
         self.n = n_edges
         self.l = length_m / n_edges
-        self.kb = bending_stiffness_nm2(dlo) / self.l ** 3
+        self.kb = dlo.bending_stiffness_nm2 / self.l ** 3
         self.kt = torsional_stiffness_nm2(dlo) / length_m
-        self.node_weight_n = weight_n_m(dlo) * self.l
+        self.node_weight_n = dlo.weight_n_m * self.l
         self.normals = (unit(right[:3, 2]), unit(left[:3, 2]))
         self.twist_guess = twist_guess_rad  # unwraps the twist towards the previous frame's
         self._twist_cache = None  # (nodes, twist) of the last evaluation

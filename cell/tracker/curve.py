@@ -16,7 +16,7 @@ weighs DEPTH_WEIGHT of the image coordinates); the M-step moves every node at on
 banded linear solves (one for x and y, one for z) that balance
 
     the assigned points   sum_mk P_mk |W (x_m - y_k)|^2 / sigma^2,  W = diag(1, 1, sqrt(DEPTH_WEIGHT))
-    bending               curve_bending / s0^2 (v / l)^3 sum_k |y_k-1 - 2 y_k + y_k+1|^2
+    bending               b / s0^2 (v / l)^3 sum_k |y_k-1 - 2 y_k + y_k+1|^2,  b = curve_bending max(1, L / L_ref)^3
     length                curve_stretch / s0^2 * sum_k |(y_k+1 - y_k) - l t_k|^2
     the grip points       |y_0 - g_right|^2 / grip_sigma^2, |y_K-1 - g_left|^2 / grip_sigma^2
     the clamps (if known) curve_clamp x bending's weight x (|y_1 - y_0 - l0 t_right|^2 + |y_K-1 - y_K-2 - l0 t_left|^2)
@@ -27,7 +27,9 @@ gives them (a gripper holds the DLO along its own axis: without them each end le
 point as straight as bending lets it, the natural end of a spline, while the DLO arches out
 of the grip; with them the ghost node y_-1 = y_0 - l0 t_right of a clamped rod makes the
 bending term hold the end's direction), l0 the links' share of the held length,
-l is the held length over the links (the rest length, grown by up to REST_GAIN_MAX
+L the DLO's bending length (EI / w)^(1/3) and L_ref = BENDING_REFERENCE_M (a DLO stiffer against its
+own weight bends less between the same grip points: its bending energy grows with EI / w, the
+length cubed), l is the held length over the links (the rest length, grown by up to REST_GAIN_MAX
 where bending holds the chain shorter), t_k the link's direction at the last step (the
 length term made linear), v the voxel size and s0 the noise floor (a third of a voxel). sigma shrinks from
 the start's misfit to that floor. Nodes no point is assigned to (a hand, an arm, a box of
@@ -74,6 +76,11 @@ REST_GAIN_MAX = 1.08
 #: grasp's few degrees of error; held where seen, it bent the loop's and the S's ends, 0.4 mm more
 #: mean under a hand), a hidden one (an arm over it, the grippers' housings) the gripper's axis
 CLAMP_REACH_M = 0.02
+#: the bending length (m) up to which `curve_bending` alone weighs the chain's bending: the white
+#: Ethernet cable's (DLO7, 0.405 m), the 6 cm loop on which it was tuned (stiffer bent the loop
+#: less: 8.8 to 11.1 mm max). The hoses and the brake hose (DLO4, 5, 8: 0.54 to 0.75 m) bridged a
+#: hand or the gap at a grip as the Ethernet cable would, sagging 9 to 14 mm below their arch
+BENDING_REFERENCE_M = 0.41
 
 
 @dataclass(frozen=True)
@@ -153,7 +160,7 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     # node as the link: (voxel / link)^3 keeps the smoothing one length in metres, whatever
     # the nodes' spacing
     link0_m = max((length_m if length_m is not None else arc_length_m(y)) / (k - 1), 1e-4)
-    bending = params.curve_bending / floor2 * (params.voxel_size_m / link0_m) ** 3
+    bending = bending_weight(params) / floor2 * (params.voxel_size_m / link0_m) ** 3
     fixed = bending * (d2.T @ d2) + stretch * (d1.T @ d1)
     target = np.zeros((k, 3))
     grip_w = 1.0 / params.grip_sigma_m ** 2
@@ -211,6 +218,13 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         if moved < STEP_TOL_M and taken > 2:
             break
     return y, taken
+
+
+def bending_weight(params) -> float:
+    """`curve_bending`, times (dlo_bending_length_m / BENDING_REFERENCE_M)^3 where the DLO's bending
+    length is the longer (unset: curve_bending alone)."""
+    length_m = params.dlo_bending_length_m
+    return params.curve_bending * max((length_m or 0.0) / BENDING_REFERENCE_M, 1.0) ** 3
 
 
 def _unseen_ends(x: np.ndarray, y: np.ndarray, voxel_m: float, link_m: float) -> tuple[float, float]:

@@ -131,6 +131,10 @@ class TrackerParams:
     curve_nodes: int = spec(40, ge=8, le=400, doc="curve: nodes of the chain from one grip point to the other")
     curve_bending: float = spec(3.0, ge=0, le=1e6,
                                 doc="curve: weight of the bending energy against the cloud (higher: smoother)")
+    dlo_bending_length_m: float | None = spec(None, gt=0, le=100,
+                                              doc="curve: the DLO's bending length (EI / weight per metre)^(1/3), "
+                                                  "m; a DLO longer in it than curve.BENDING_REFERENCE_M bends its "
+                                                  "chain stiffer, by the cube of the ratio; default: the DLO's")
     curve_stretch: float = spec(10.0, ge=0, le=1e6, doc="curve: weight holding each link at its share of the length")
     grip_sigma_m: float = spec(0.003, gt=0, le=0.1, doc="curve: uncertainty of a measured grip point (m, 1 sigma)")
     curve_clamp: float = spec(3.0, ge=0, le=1e6,
@@ -180,9 +184,10 @@ class TrackerParams:
 
     def for_dlo(self, dlo, held_length_m: float | None = None) -> "TrackerParams":
         """These parameters with what they leave to the DLO filled in from `cell.dlos.Dlo`: its
-        HSV band (table 6.1), its diameter and, unless set, `held_length_m` (when given)."""
+        HSV band (table 6.1), its diameter, its bending length and, unless set, `held_length_m` (when given)."""
         hsv = (self.hsv_lower, self.hsv_upper) if self.hsv_lower is not None else (dlo.hsv_lower, dlo.hsv_upper)
         return replace(self, hsv_lower=hsv[0], hsv_upper=hsv[1], dlo_diameter_m=self.dlo_diameter_m or dlo.diameter_m,
+                       dlo_bending_length_m=self.dlo_bending_length_m or dlo.bending_length_m,
                        held_length_m=self.held_length_m or held_length_m)
 
     def missing(self) -> list[str]:

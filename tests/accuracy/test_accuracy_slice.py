@@ -64,16 +64,32 @@ def test_the_metric_is_the_projects_distance_to_a_polyline():
     assert half.mean_mm < 0.1 and 0.45 < half.coverage < 0.6
 
 
+def _default_within_and_better_than(job, scenario, without, frames):
+    """The default and the method `without` (the default less one improvement) on one run: the
+    default within the bounds, its worst frame more than 3 mm better than the other's. Both summaries."""
+    records = evaluate_job(str(ROOT / "jobs" / f"{job}.yaml"), [SCENARIOS[scenario]],
+                           [METHODS["default"], METHODS[without]], frames)
+    runs = summaries(records)
+    default, other = runs[(job, scenario, "default")], runs[(job, scenario, without)]
+    assert within_bounds(default), f"{default.mean_mm:.2f} mm mean, {default.max_mm:.1f} mm max"
+    assert other.max_mm > default.max_mm + 3.0, (other.max_mm, default.max_mm)
+    return default, other
+
+
 def test_a_translucent_hose_beside_a_hand_keeps_its_own_depth():
     """linear_dlo4 with a hand resting on it (the scoreboard's run, all its frames): the holes of the
     translucent hose beside the hand, filled from the left, took the hand's depth and drew the curve
-    up to it; the default fills a run of holes from its farther end and stays within the bounds."""
-    records = evaluate_job(str(ROOT / "jobs" / "linear_dlo4.yaml"), [SCENARIOS["hand"]],
-                           [METHODS["default"], METHODS["-farther"]], 30)
-    runs = summaries(records)
-    default, left = runs[("linear_dlo4", "hand", "default")], runs[("linear_dlo4", "hand", "-farther")]
-    assert within_bounds(default), f"{default.mean_mm:.2f} mm mean, {default.max_mm:.1f} mm max"
-    assert not within_bounds(left) and left.max_mm > default.max_mm + 3.0, (left.max_mm, default.max_mm)
+    up to it (outside the bounds before each DLO's chain bent by its own stiffness, 4.6 mm worse at
+    the worst frame since); the default fills a run of holes from its farther end."""
+    _default_within_and_better_than("linear_dlo4", "hand", "-farther", 30)
+
+
+def test_a_stiff_hose_under_the_arm_is_bridged_by_its_own_stiffness():
+    """quadratic_dlo4 (the 8 mm compressed-air hose, 0.67 m bending length) with the arm over its
+    right end, 15 frames: bending the chain by the hose's own stiffness keeps the hidden end on
+    its arch; bent like the Ethernet cable's (curve_bending alone) it sags out of the bounds."""
+    own, alike = _default_within_and_better_than("quadratic_dlo4", "arm", "-stiffness", 15)
+    assert not within_bounds(alike) and alike.mean_mm > own.mean_mm + 0.5, (alike.mean_mm, own.mean_mm)
 
 
 def test_the_loop_turning_between_dropped_frames_is_followed_by_a_fresh_chain():
