@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cell.job import load_job
-from bench.scoreboard.cell_run import CellRun, frames_at, run_length_s
+from bench.scoreboard.cell_run import CellRun, run_length_s
 from bench.scoreboard.methods import Method, Runner
 from bench.scoreboard.metrics import FrameError, frame_error
 from bench.scoreboard.scenarios import BY_NAME, Scenario
@@ -45,13 +45,11 @@ class LastShapes:
 
 
 def evaluate_job(job_path: str, scenarios: list[Scenario], methods: list[Method], frames: int,
-                 last_shapes: list[LastShapes] | None = None, rate_hz: float | None = None) -> list[FrameRecord]:
+                 last_shapes: list[LastShapes] | None = None) -> list[FrameRecord]:
     """Every (scenario, method, frame) of one job, in that order; each run's last frame appended
-    to `last_shapes` when given. `rate_hz`: frames at that rate over the run instead of `frames`."""
+    to `last_shapes` when given."""
     job = load_job(job_path)
     run_s = run_length_s(job)
-    if rate_hz is not None:
-        frames = frames_at(rate_hz, run_s)
     clean_job = BY_NAME["clean"].job(job, run_s)
     calibration = CellRun(clean_job, frames).calibration()
     records: list[FrameRecord] = []

@@ -23,9 +23,11 @@ from typing import Callable
 
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
+from bench.scoreboard.cell_run import frames_at, run_length_s
 from bench.scoreboard.evaluate import FrameRecord, LastShapes, evaluate_job
 from bench.scoreboard.methods import BY_NAME as METHODS
 from bench.scoreboard.scenarios import BY_NAME as SCENARIOS
+from cell.job import load_job
 
 #: the single-threaded BLAS/OpenMP every worker runs with, as the one-process run does
 SINGLE_THREAD_ENV = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -38,7 +40,6 @@ class Task:
     scenario: str
     methods: tuple[str, ...]
     frames: int
-    rate_hz: float | None = None  # frames at this rate over each run instead of `frames`
 
     @property
     def name(self) -> str:
@@ -58,15 +59,17 @@ def records_of(results: list[Done]) -> list[FrameRecord]:
 
 
 def tasks_for(job_paths, scenario_names, method_names, frames, rate_hz: float | None = None) -> list[Task]:
-    """Every job x scenario, jobs outermost (the records' order)."""
-    return [Task(str(p), s, tuple(method_names), frames, rate_hz) for p in job_paths for s in scenario_names]
+    """Every job x scenario, jobs outermost (the records' order); `rate_hz`: each job's frames at that
+    rate over its run instead of `frames`."""
+    counts = {p: frames if rate_hz is None else frames_at(rate_hz, run_length_s(load_job(p))) for p in job_paths}
+    return [Task(str(p), s, tuple(method_names), counts[p]) for p in job_paths for s in scenario_names]
 
 
 def evaluate(task: Task) -> Done:
     start = time.perf_counter()
     last: list[LastShapes] = []
     records = evaluate_job(task.job_path, [SCENARIOS[task.scenario]], [METHODS[m] for m in task.methods],
-                           task.frames, last, task.rate_hz)
+                           task.frames, last)
     return Done(task, records, last[0], time.perf_counter() - start)
 
 
