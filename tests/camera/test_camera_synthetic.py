@@ -1,6 +1,7 @@
 """The synthetic D435i delivers exactly what its renderer drew (colour as an imager's YUYV of it), through a
 librealsense software device."""
 
+import math
 import threading
 import time
 
@@ -95,14 +96,28 @@ def test_a_stall_longer_than_the_timeout_is_lost_then_streaming_resumes(small_ge
 
 
 def test_realtime_paces_to_the_frame_rate(small_geometry, scene):
-    with synthetic(small_geometry, scene, realtime=True) as camera:
-        started = time.monotonic()
-        frames = take(camera, 7)
-        elapsed_s = time.monotonic() - started
-    # frame n is captured n / fps after start: a fast consumer waits for each one
-    assert elapsed_s >= 6 / FPS - 1e-3
-    assert [f.timestamp_ms for f in frames] == pytest.approx([n * 1000 / FPS for n in range(7)])
-    assert camera.frames_dropped == 0
+    camera = synthetic(small_geometry, scene, realtime=True)
+    before_s = time.monotonic()
+    with camera:
+        after_s = time.monotonic()  # the camera's clock started between before_s and after_s
+        asked_s, got_s, frames = [], [], []
+        for _ in range(7):
+            asked_s.append(time.monotonic())
+            frames.append(camera.next_frame(1.0))
+            got_s.append(time.monotonic())
+    numbers = [round(f.timestamp_ms * FPS / 1000) for f in frames]
+    assert [f.timestamp_ms for f in frames] == pytest.approx([n * 1000 / FPS for n in numbers])
+    previous = -1
+    for number, asked, got in zip(numbers, asked_s, got_s):
+        # never delivered before it is captured (n / fps after start) ...
+        assert got - before_s >= number / FPS - 1e-6
+        # ... and it is the next frame, or the latest captured when the consumer asks late (a loaded machine
+        # can hold a consumer up; a fast one gets every frame)
+        earliest = max(previous + 1, math.floor((asked - after_s) * FPS))
+        latest = max(previous + 1, math.floor((got - before_s) * FPS))
+        assert earliest <= number <= latest
+        previous = number
+    assert camera.frames_dropped == numbers[-1] - 6
 
 
 def test_realtime_drops_the_frames_a_slow_consumer_misses(small_geometry, scene):
