@@ -1,7 +1,7 @@
 """The scoreboard: accuracy against the simulated cell's truth and time per frame, per job, scenario and method.
 
     ./dev bench accuracy [--frames 30 | --rate HZ] [--workers N | --scheduler ADDRESS | --no-dask]
-                         [--jobs NAME ...] [--scenarios NAME ...] [--methods NAME ...]
+                         [--jobs NAME ...] [--scenarios NAME ...] [--methods NAME ...] [--methods=-NAME]
 
 For every job in jobs/ and every scenario (bench/scoreboard/scenarios.py: clean, a hand
 sliding along the DLO, a box on it, the arm over one end, a box of the DLO's colour above
@@ -121,14 +121,20 @@ def main():
     parser.add_argument("--no-dask", action="store_true", help="run every task in this process, one after the other")
     parser.add_argument("--jobs", nargs="*", help="job names (default: every file in jobs/)")
     parser.add_argument("--scenarios", nargs="*", choices=list(SCENARIOS_BY_NAME), help="default: all")
-    parser.add_argument("--methods", nargs="*", choices=list(METHODS_BY_NAME), help="default: all")
+    # extend: a leave-one-out name starts with '-', so it is given as --methods=-NAME, beside the others
+    parser.add_argument("--methods", nargs="+", action="extend", choices=list(METHODS_BY_NAME),
+                        help="default: all; names starting with '-' as --methods=-NAME (repeatable)")
     parser.add_argument("--docs", type=Path, default=None,
                         help="Markdown file to update (default on a full run: docs/results.md)")
     parser.add_argument("--csv", type=Path, default=ROOT / "out" / "accuracy" / "frames.csv")
     parser.add_argument("--from-csv", type=Path, default=None,
                         help="tables and figures from the records of an earlier run (and the last frames' shapes "
                              "saved beside them), without running again")
-    args = parser.parse_args()
+    args, unknown = parser.parse_known_args()
+    if unknown:
+        dashed = [a for a in unknown if a in METHODS_BY_NAME]
+        parser.error(f"a method whose name starts with '-' is given as {' '.join('--methods=' + a for a in dashed)}"
+                     if dashed else f"unrecognized arguments: {' '.join(unknown)}")
     job_paths = sorted((ROOT / "jobs").glob("*.yaml"))
     if args.jobs:
         job_paths = [p for p in job_paths if p.stem in args.jobs]
@@ -175,7 +181,9 @@ def _command(args, docs: Path, full: bool) -> str:
     """The command line that runs this again and writes `docs`."""
     line = COMMAND + (f" --rate {args.rate:g}" if args.rate else "" if args.frames == 30 else f" --frames {args.frames}")
     for flag, names in (("--jobs", args.jobs), ("--scenarios", args.scenarios), ("--methods", args.methods)):
-        line += f" {flag} {' '.join(names)}" if names else ""
+        plain, dashed = [n for n in names or () if not n.startswith("-")], [n for n in names or () if n.startswith("-")]
+        line += f" {flag} {' '.join(plain)}" if plain else ""
+        line += "".join(f" {flag}={n}" for n in dashed)
     if not full:
         line += f" --docs {docs.resolve().relative_to(ROOT) if docs.resolve().is_relative_to(ROOT) else docs}"
     return line
