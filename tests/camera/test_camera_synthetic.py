@@ -117,7 +117,7 @@ def test_realtime_paces_to_the_frame_rate(small_geometry, scene):
         latest = max(previous + 1, math.floor((got - before_s) * FPS))
         assert earliest <= number <= latest
         previous = number
-    assert camera.frames_dropped == numbers[-1] - 6
+    assert camera.frames_dropped == numbers[-1] - numbers[0] - 6  # counted from the first frame delivered
 
 
 def test_realtime_drops_the_frames_a_slow_consumer_misses(small_geometry, scene):
