@@ -10,9 +10,14 @@ RUN = ["--rate", "1", "--jobs", "loop_dlo7", "--scenarios", "clean", "--methods"
        "--methods=-stiffness"]  # a leave-one-out method's name starts with '-': given as --methods=-NAME
 
 
-def _accuracy(*args, cwd=ROOT):
-    done = subprocess.run([sys.executable, str(ROOT / "bench" / "accuracy.py"), "--no-dask", *args], cwd=cwd,
+def _bench(*args, cwd=ROOT) -> subprocess.CompletedProcess:
+    """bench/accuracy.py run as from a terminal, in one process (no Dask cluster)."""
+    return subprocess.run([sys.executable, str(ROOT / "bench" / "accuracy.py"), "--no-dask", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
+
+
+def _accuracy(*args, cwd=ROOT):
+    done = _bench(*args, cwd=cwd)
     assert done.returncode == 0, done.stdout + done.stderr
     return done.stdout
 
@@ -37,7 +42,6 @@ def test_a_page_of_its_own_says_how_it_was_made_and_keeps_its_figures(tmp_path):
 
 
 def test_a_leave_one_out_method_given_like_an_option_is_named_with_its_spelling():
-    done = subprocess.run([sys.executable, str(ROOT / "bench" / "accuracy.py"), "--methods", "default", "-farther"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    done = _bench("--methods", "default", "-farther")
     assert done.returncode == 2
     assert done.stderr.strip().endswith("error: a method whose name starts with '-' is given as --methods=-farther")
