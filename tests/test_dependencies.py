@@ -155,6 +155,13 @@ def test_a_fresh_environment_of_the_declared_floors_passes_the_tests_of_each_flo
     deselected = [arg for t in FLOOR_DESELECTED for arg in ("--deselect", t)]
     ran = subprocess.run([python, "-m", "pytest", "-p", "no:cacheprovider", "-W", "ignore::DeprecationWarning",
                           *deselected, *selected], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
-    assert ran.returncode == 0, ran.stdout[-6000:] + ran.stderr[-2000:]
+    assert ran.returncode == 0, ran.stdout[-6000:] + _where_it_died(ran.stderr)
     assert " passed" in ran.stdout and " skipped" not in ran.stdout, ran.stdout[-2000:]
     assert f"{len(FLOOR_DESELECTED)} deselected" in ran.stdout, ran.stdout[-2000:]  # each named test exists
+
+
+def _where_it_died(stderr: str) -> str:
+    """The end of a failed run's stderr and, where the process died of a signal, the start of Python's
+    fatal-error report (the signal and each thread's stack): its end is only the list of extension modules."""
+    start = stderr.find("Fatal Python error")
+    return (stderr[start:start + 4000] + "\n...\n" if start >= 0 else "") + stderr[-2000:]
