@@ -28,6 +28,9 @@ from cell.exit_codes import ExitCode
 from cell.rapid.protocol import check_ready_for_new_job, stop_cause_text
 from cell.values import Calibration, Frame, GripperReply, Shape
 
+#: a tracker that took longer than this to construct says why (a first run compiles its kernels)
+SLOW_TRACKER_START_S = 2.0
+
 STATES = [
     "idle",
     "configuring_camera",
@@ -237,7 +240,12 @@ class Supervisor:
         self.camera_ready()
         self.calibration = parts.calibrate(parts.camera)
         parts.log.write_calibration(self.calibration)
+        since = self.clock()
         track = parts.make_tracker(self.calibration)
+        took_s = self.clock() - since
+        if took_s > SLOW_TRACKER_START_S:
+            self._note("info", f"tracker ready in {took_s:.1f} s (its compiled kernels: compiled on a first run "
+                               f"on this machine, then loaded from Numba's cache)")
         self._check_interrupt()
         self.calibrated()
         parts.robot.connect()

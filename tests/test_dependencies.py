@@ -51,6 +51,9 @@ FLOOR_TESTS = {
     "foxglove-schemas-protobuf": ["tests/joblog/test_joblog_audit.py"],
     "protobuf": ["tests/joblog/test_joblog_audit.py"],
     # the supervisor's state machine, and every room at once: one whole job on the simulated cell
+    # the compiled kernels: align's mapping and z-buffer against librealsense's, the EM steps, the tube
+    "numba": ["tests/tracker/test_tracker_camera.py", "tests/tracker/test_tracker_curve.py",
+              "tests/tracker/test_tracker_beyond.py"],
     "transitions": ["tests/faults/test_fault_matrix.py::test_fault[healthy run (for comparison)]"],
 }
 #: tests of the files above left out of the floors' run: they call nothing of a dependency that the
@@ -151,7 +154,9 @@ def test_a_fresh_environment_of_the_declared_floors_passes_the_tests_of_each_flo
                               capture_output=True, text=True, check=True).stdout.split()
     assert [Version(v) for v in versions] == [Version(floor(r)) for r in RUNTIME]
     selected = sorted({t for r in RUNTIME for t in floor_tests_for(r.name)})
-    env = dict(os.environ, PYTHONPATH=str(ROOT))  # the checkout's code, not an installed copy
+    # the checkout's code, not an installed copy; Numba's machine code in a cache of its own (the floor's
+    # Numba would take the suite's cache next to the code for a stale one, and the suite its)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
     deselected = [arg for t in FLOOR_DESELECTED for arg in ("--deselect", t)]
     ran = subprocess.run([python, "-m", "pytest", "-p", "no:cacheprovider", "-W", "ignore::DeprecationWarning",
                           *deselected, *selected], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)

@@ -5,16 +5,19 @@
 model it names, computed in float32 with the C code's order of operations so
 that they give librealsense's values bit for bit (for none, brown_conrady,
 inverse_brown_conrady and modified_brown_conrady; ftheta and kannala_brandt4
-call tan/atan, whose last bit may differ). `align_corners` is the mapping that
+call tan/atan, whose last bit may differ). `align_corner` is the mapping that
 librealsense's `align` block (its SSE path, the one x86 builds run) applies to
-the corners of each depth pixel. Frames: the stream's optical frame, metres;
-pixels: (u, v) with (0, 0) the centre of the top-left pixel.
+the corners of each depth pixel, compiled (Numba: it runs for thousands of depth
+pixels a frame, where NumPy's forty array operations cost more than their
+arithmetic). Frames: the stream's optical frame, metres; pixels: (u, v) with
+(0, 0) the centre of the top-left pixel.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from cell.values import Extrinsics, Intrinsics
@@ -154,38 +157,53 @@ def align_uses_bottom_right(depth: Intrinsics, color: Intrinsics) -> bool:
                 or f32(depth.height) / dv < f32(color.height) / cv or special)
 
 
-def align_corners(depth: Intrinsics, color: Intrinsics, depth_to_color: Extrinsics,
-                  xs: np.ndarray, ys: np.ndarray, z_m: np.ndarray, offset: float):
-    """Colour pixel (integer u, v) that depth pixel corner (x + offset, y + offset) at
-    depth z_m lands on, as librealsense's align computes it (float32, truncation)."""
-    x = (xs.astype(f32) + f32(offset) - f32(depth.ppx)) / f32(depth.fx)
-    y = (ys.astype(f32) + f32(offset) - f32(depth.ppy)) / f32(depth.fy)
-    if depth.model == "inverse_brown_conrady":
-        c = _coeffs(depth)
+#: where `align_model`'s constants lie in its array: depth ppx, ppy, fx, fy; depth coefficients;
+#: the rotation (row by row); the translation (m); colour ppx, ppy, fx, fy; colour coefficients
+_DK, _DC, _R, _T, _CK, _CC = 0, 4, 9, 18, 21, 25
+
+
+def align_model(depth: Intrinsics, color: Intrinsics, depth_to_color: Extrinsics) -> tuple:
+    """The constants of `align_corner`: one float32 array (librealsense holds them as float32;
+    one array, since every array handed to a compiled call costs a reference count), whether the
+    depth model is inverse_brown_conrady, whether the colour model is modified_brown_conrady."""
+    k = np.concatenate([[depth.ppx, depth.ppy, depth.fx, depth.fy], _coeffs(depth),
+                        np.asarray(depth_to_color.rotation, dtype=f32).reshape(9),
+                        np.asarray(depth_to_color.translation_m, dtype=f32).reshape(3),
+                        [color.ppx, color.ppy, color.fx, color.fy], _coeffs(color)]).astype(f32)
+    return k, depth.model == "inverse_brown_conrady", color.model == "modified_brown_conrady"
+
+
+#: a coordinate outside every image, for a corner that lands nowhere (behind the camera, NaN)
+NOWHERE_PX = -(10**6)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def align_corner(x_px, y_px, z_m, offset, k, inverse, modified):
+    """Colour pixel (integer u, v) that depth pixel corner (x + offset, y + offset) at depth
+    z_m lands on, as librealsense's align computes it: float32, in its order of operations,
+    truncated. `k`, `inverse`, `modified`: `align_model`'s; z_m and offset float32."""
+    one, two, half = np.float32(1.0), np.float32(2.0), np.float32(0.5)
+    x = (np.float32(x_px) + offset - k[_DK]) / k[_DK + 2]
+    y = (np.float32(y_px) + offset - k[_DK + 1]) / k[_DK + 3]
+    if inverse:
+        c0, c1, c2, c3, c4 = k[_DC], k[_DC + 1], k[_DC + 2], k[_DC + 3], k[_DC + 4]
         r2 = x * x + y * y
-        f = _ONE + c[0] * r2 + c[1] * r2 * r2 + c[4] * r2 * r2 * r2
-        x, y = (x * f + _TWO * c[2] * x * y + c[3] * (r2 + _TWO * x * x),
-                y * f + _TWO * c[3] * x * y + c[2] * (r2 + _TWO * y * y))
-    r = np.asarray(depth_to_color.rotation, dtype=f32)
-    t = np.asarray(depth_to_color.translation_m, dtype=f32)
+        f = one + c0 * r2 + c1 * r2 * r2 + c4 * r2 * r2 * r2
+        x, y = (x * f + two * c2 * x * y + c3 * (r2 + two * x * x),
+                y * f + two * c3 * x * y + c2 * (r2 + two * y * y))
     px, py = z_m * x, z_m * y
-    with np.errstate(divide="ignore", invalid="ignore"):
-        zc = r[2, 0] * px + (r[2, 1] * py + (r[2, 2] * z_m + t[2]))
-        xc = (r[0, 0] * px + (r[0, 1] * py + (r[0, 2] * z_m + t[0]))) / zc
-        yc = (r[1, 0] * px + (r[1, 1] * py + (r[1, 2] * z_m + t[1]))) / zc
-        if color.model == "modified_brown_conrady":
-            c = _coeffs(color)
-            r2 = xc * xc + yc * yc
-            f = _ONE + (c[0] * r2 + (c[1] * (r2 * r2) + c[4] * (r2 * (r2 * r2))))
-            xf, yf = xc * f, yc * f
-            xc = xf + (_TWO * (c[2] * (xf * yf)) + c[3] * (r2 + _TWO * (xf * xf)))
-            yc = yf + (_TWO * (c[3] * (xf * yf)) + c[2] * (r2 + _TWO * (yf * yf)))
-        half = f32(0.5)
-        u = np.trunc(xc * f32(color.fx) + f32(color.ppx) + half)
-        v = np.trunc(yc * f32(color.fy) + f32(color.ppy) + half)
-        # Pixels that land nowhere (behind the camera, NaN) get a coordinate outside every image
-        # (NaN and infinity fail the comparison).
-        bad = ~((np.abs(u) <= 1e6) & (np.abs(v) <= 1e6))
-    u[bad] = -(10**6)
-    v[bad] = -(10**6)
-    return u.astype(np.int32), v.astype(np.int32)
+    zc = k[_R + 6] * px + (k[_R + 7] * py + (k[_R + 8] * z_m + k[_T + 2]))
+    xc = (k[_R] * px + (k[_R + 1] * py + (k[_R + 2] * z_m + k[_T]))) / zc
+    yc = (k[_R + 3] * px + (k[_R + 4] * py + (k[_R + 5] * z_m + k[_T + 1]))) / zc
+    if modified:
+        c0, c1, c2, c3, c4 = k[_CC], k[_CC + 1], k[_CC + 2], k[_CC + 3], k[_CC + 4]
+        r2 = xc * xc + yc * yc
+        f = one + (c0 * r2 + (c1 * (r2 * r2) + c4 * (r2 * (r2 * r2))))
+        xf, yf = xc * f, yc * f
+        xc = xf + (two * (c2 * (xf * yf)) + c3 * (r2 + two * (xf * xf)))
+        yc = yf + (two * (c3 * (xf * yf)) + c2 * (r2 + two * (yf * yf)))
+    u = np.trunc(xc * k[_CK + 2] + k[_CK] + half)
+    v = np.trunc(yc * k[_CK + 3] + k[_CK + 1] + half)
+    if not (abs(u) <= 1e6 and abs(v) <= 1e6):  # NaN and infinity fail the comparison
+        return NOWHERE_PX, NOWHERE_PX
+    return int(u), int(v)

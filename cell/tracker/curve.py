@@ -34,17 +34,19 @@ where bending holds the chain shorter), t_k the link's direction at the last ste
 length term made linear), v the voxel size and s0 the noise floor (a third of a voxel). sigma shrinks from
 the start's misfit to that floor. Nodes no point is assigned to (a hand, an arm, a box of
 the DLO's colour) follow bending and length alone: the gap is bridged. The cost is a
-(points x nodes) Gaussian and two 40 x 40 solves per step, a few tens of microseconds each.
+(points x nodes) Gaussian and two banded 40 x 40 solves per step, compiled (`cell.tracker.em`):
+a few tens of microseconds a step.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dposv
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree, shortest_path
 
+from cell.tracker.em import em_steps
 from cell.tracker.prior import squared_distance_to_polyline
 
 #: E-step: the weight of the uniform outlier component (CPD's w; 0.5 measured better than 0.1
@@ -137,9 +139,15 @@ def arc_length_m(polyline_m: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(polyline_m, axis=0), axis=1).sum()) if len(polyline_m) > 1 else 0.0
 
 
-def _difference(k: int, order: int) -> np.ndarray:
-    """The (k - order, k) forward-difference matrix."""
-    return np.diff(np.eye(k), n=order, axis=0)
+@functools.lru_cache(maxsize=8)
+def _difference_squares(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """D1' D1 and D2' D2 of the (k - 1, k) and (k - 2, k) forward-difference matrices: the length
+    and bending terms' matrices, the same every frame (read-only)."""
+    d1, d2 = (np.diff(np.eye(k), n=order, axis=0) for order in (1, 2))
+    squares = d1.T @ d1, d2.T @ d2
+    for square in squares:
+        square.flags.writeable = False
+    return squares
 
 
 def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, left_cam_m, params,
@@ -154,14 +162,14 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
     y = np.asarray(start_cam_m, float).copy()
     k = len(y)
     floor2 = (params.voxel_size_m / 3.0) ** 2
-    d1, d2 = _difference(k, 1), _difference(k, 2)
+    d1d1, d2d2 = _difference_squares(k)
     stretch = params.curve_stretch / floor2
     # second differences grow as the link squared for one curvature, and the cloud's pull on a
     # node as the link: (voxel / link)^3 keeps the smoothing one length in metres, whatever
     # the nodes' spacing
     link0_m = max((length_m if length_m is not None else arc_length_m(y)) / (k - 1), 1e-4)
     bending = bending_weight(params) / floor2 * (params.voxel_size_m / link0_m) ** 3
-    fixed = bending * (d2.T @ d2) + stretch * (d1.T @ d1)
+    fixed = bending * d2d2 + stretch * d1d1
     target = np.zeros((k, 3))
     grip_w = 1.0 / params.grip_sigma_m ** 2
     if down_cam is not None:
@@ -170,54 +178,24 @@ def register(points_cam_m: np.ndarray, start_cam_m: np.ndarray, right_cam_m, lef
         if grip is not None:
             fixed[index, index] += grip_w
             target[index] += grip_w * np.asarray(grip, float)
+    start_d2 = squared_distances(x, y * w)
     if params.curve_clamp > 0 and any(t is not None for t in tangents_cam):
         # only then: the replies of the RAPID link carry no directions, and a frame should not pay for them
         _add_clamps(fixed, target, tangents_cam, bending * params.curve_clamp, link0_m,
-                    _unseen_ends(x, y * w, params.voxel_size_m, link0_m))
-    diagonal = np.arange(k) * (k + 1)
-    xx = np.einsum("md,md->m", x, x)
+                    _unseen_ends(start_d2, params.voxel_size_m, link0_m))
     # CPD's outlier term for sigma^3, with the uniform density over the cloud's bounding box
     # (m^-3) where CPD, on data scaled to unit size, takes 1 / M: in metres 1 / M made a point
     # an outlier only beyond six sigma
     extent = np.maximum(np.ptp(x, axis=0), params.voxel_size_m) if len(x) else np.full(3, params.voxel_size_m)
     outlier = (2.0 * np.pi) ** 1.5 * OUTLIER_WEIGHT / (1.0 - OUTLIER_WEIGHT) * k / float(np.prod(extent))
-    d2m = squared_distances(x, y * w, xx)
     # the start's misfit, robust to the points it should ignore (a free end, a blob)
-    sigma2 = max(median(d2m.min(axis=1)) if len(x) else floor2, floor2)
-    taken, rest_gain = 0, 1.0
-    for taken in range(1, steps + 1):
-        # exponents below -40 weigh nothing beside the outlier term; exp() of them would
-        # be a hundred times slower (subnormal results)
-        g = np.exp(np.maximum(d2m * (-0.5 / sigma2), -40.0))
-        p = g / (g.sum(axis=1, keepdims=True) + outlier * sigma2 ** 1.5)
-        p1, px = p.sum(axis=0), p.T @ x
-        links = y[1:] - y[:-1]
-        norms = np.sqrt(np.einsum("kd,kd->k", links, links))
-        link_m = (length_m if length_m is not None else float(norms.sum())) / (k - 1)
-        if length_m is not None:
-            rest_gain = min(max(rest_gain * length_m / max(float(norms.sum()), 1e-9), 1.0), REST_GAIN_MAX)
-            link_m *= rest_gain
-        pull = (stretch * link_m) * links / np.maximum(norms, 1e-12)[:, None]
-        rhs = target + px * w / sigma2
-        rhs[:-1] -= pull  # d1' (l t): each link pulls its two nodes apart
-        rhs[1:] += pull
-        # the coordinates part only in how much the points weigh: one solve for x, y, one for z
-        new = np.empty_like(y)
-        for columns, weight in ((slice(0, 2), 1.0), (slice(2, 3), DEPTH_WEIGHT)):
-            a = fixed.copy()
-            a.flat[diagonal] += p1 * weight / sigma2
-            new[:, columns] = _solve_spd(a, rhs[:, columns])
-        moved = float(np.abs(new - y).max())
-        y = new
-        d2m = squared_distances(x, y * w, xx)
-        # the M-step's own width (CPD's update) at the new nodes, never wider than before
-        # (points it let in would widen it further: a free end, a blob), above the floor
-        n_p = float(p1.sum())
-        if n_p > 1e-12:
-            sigma2 = max(min(float(np.einsum("mk,mk->", p, d2m)) / (3.0 * n_p), sigma2), floor2)
-        if moved < STEP_TOL_M and taken > 2:
-            break
-    return y, taken
+    sigma2 = max(median(start_d2.min(axis=1)) if len(x) else floor2, floor2)
+    # the E- and M-steps (cell.tracker.em): the rest length grows by up to REST_GAIN_MAX where
+    # bending holds the chain shorter than the held length; sigma follows CPD's update, never
+    # wider than before (points it let in would widen it further: a free end, a blob)
+    return em_steps(np.ascontiguousarray(x), y, fixed, target, sigma2, floor2, outlier, stretch,
+                    float("nan") if length_m is None else float(length_m), REST_GAIN_MAX, DEPTH_WEIGHT, steps,
+                    STEP_TOL_M)
 
 
 def bending_weight(params) -> float:
@@ -227,13 +205,14 @@ def bending_weight(params) -> float:
     return params.curve_bending * max((length_m or 0.0) / BENDING_REFERENCE_M, 1.0) ** 3
 
 
-def _unseen_ends(x: np.ndarray, y: np.ndarray, voxel_m: float, link_m: float) -> tuple[float, float]:
-    """The share of the chain's first and last CLAMP_REACH_M without a cloud point within two voxels."""
-    k = len(y)
+def _unseen_ends(d2: np.ndarray, voxel_m: float, link_m: float) -> tuple[float, float]:
+    """The share of the chain's first and last CLAMP_REACH_M without a cloud point within two voxels;
+    `d2` (M, K): the squared distances from the points to the nodes."""
+    m, k = d2.shape
     n = int(min(max(np.ceil(CLAMP_REACH_M / max(link_m, 1e-6)), 1), k))
-    if len(x) == 0:
+    if m == 0:
         return 1.0, 1.0
-    near = squared_distances(x, y).min(axis=0) <= (2.0 * voxel_m) ** 2
+    near = d2.min(axis=0) <= (2.0 * voxel_m) ** 2
     return 1.0 - float(near[:n].mean()), 1.0 - float(near[k - n:].mean())
 
 
@@ -271,14 +250,6 @@ def squared_distances(x: np.ndarray, y: np.ndarray, xx: np.ndarray | None = None
     d2 += (np.einsum("md,md->m", x, x) if xx is None else xx)[:, None]
     d2 += np.einsum("kd,kd->k", y, y)[None, :]
     return np.maximum(d2, 0.0, out=d2)
-
-
-def _solve_spd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a^-1 b for a symmetric positive definite `a` (LAPACK's Cholesky solve, dposv)."""
-    _, x, info = dposv(a, b)
-    if info != 0:  # not positive definite after all (no grip point, no data): the general solve
-        return np.linalg.solve(a, b)
-    return x
 
 
 def explained_fraction(points_cam_m: np.ndarray, nodes_cam_m: np.ndarray, radius_m: float) -> float:

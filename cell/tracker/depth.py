@@ -19,7 +19,9 @@ depth sensor's grid, for the pixels that can matter only:
 The result equals librealsense's hole filling + align + band bit for bit (the
 tests compare them on the same frames); it is returned for a region of interest
 of the colour image only, the box around the band's pixels. The hole filling is
-in `cell.tracker.holes`, the projection arithmetic in `cell.tracker.camera_model`.
+in `cell.tracker.holes`, the projection arithmetic in `cell.tracker.camera_model`. The
+mapping and the z-buffer are compiled loops (Numba): they run once per mapped depth pixel,
+some twelve thousand a frame at 848x480.
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from cell.tracker import camera_model as cm
 from cell.tracker.holes import filled_region
 from cell.tracker.params import TrackerError
-from cell.tracker.roi import EMPTY_ROI, Roi, bbox, nonzero_xy
+from cell.tracker.roi import EMPTY_ROI, Roi, bbox
 from cell.values import Frame
 
 #: colour pixels one depth pixel's rectangle can span, and then some (the footprint term
@@ -99,27 +102,18 @@ def band_image(frame: Frame, band_raw: tuple[int, int], hole_filling: str = "lef
         mx, my = reach
         grown = cv2.dilate(selected, np.ones((2 * my + 1, 2 * mx + 1), np.uint8))
         selected = cv2.bitwise_or(selected, cv2.bitwise_and(nearer, grown))
-    xs, ys = nonzero_xy(selected)
-    values = filled[ys, xs]
-    in_band = values >= near_raw
-    xs += region.x0
-    ys += region.y0
-    scale = np.float32(frame.depth_scale_m)
-    z_m = values.astype(np.float32) * scale
-    u0, v0 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, xs, ys, z_m, -0.5)
-    if cm.align_uses_bottom_right(frame.depth_intrinsics, color):
-        u1, v1 = cm.align_corners(frame.depth_intrinsics, color, frame.depth_to_color, xs, ys, z_m, 0.5)
-    else:
-        u1, v1 = u0, v0
-    roi = _rects_roi(u0[in_band], v0[in_band], u1[in_band], v1[in_band], width, height)
+    k, inverse, modified = cm.align_model(frame.depth_intrinsics, color, frame.depth_to_color)
+    rects, values, in_band = _rects(selected, filled, region.x0, region.y0, near_raw, np.float32(frame.depth_scale_m),
+                                    k, inverse, modified, cm.align_uses_bottom_right(frame.depth_intrinsics, color))
+    roi = _rects_roi(rects[in_band], width, height)
     if roi.empty:
         return empty
     zbuf = np.full(roi.shape, np.iinfo(np.uint16).max, np.uint16)
-    _splat(zbuf, roi, (u0, v0, u1, v1, values))
+    _splat(zbuf, roi.x0, roi.y0, rects, values)
     # colour pixels no depth pixel landed on: 0, as align leaves them
     zbuf = cv2.threshold(zbuf, np.iinfo(np.uint16).max - 1, 0, cv2.THRESH_TOZERO_INV)[1]
     band = cv2.inRange(zbuf, near_raw, far_raw)
-    return BandImage(roi, zbuf, band, int(cv2.countNonZero(band)), len(xs))
+    return BandImage(roi, zbuf, band, int(cv2.countNonZero(band)), len(values))
 
 
 def _parallax_px(frame: Frame, z_min_raw: float, far_raw: int) -> tuple[int, int]:
@@ -169,84 +163,55 @@ def _checked_depth(frame: Frame) -> np.ndarray:
     return np.ascontiguousarray(depth)
 
 
-def _rects_roi(u0, v0, u1, v1, width, height) -> Roi:
-    x0, y0 = max(int(u0.min()), 0), max(int(v0.min()), 0)
-    x1, y1 = min(int(u1.max()) + 1, width), min(int(v1.max()) + 1, height)
-    return Roi(x0, y0, x1, y1)
+def _rects_roi(rects: np.ndarray, width: int, height: int) -> Roi:
+    """The box of colour pixels that the rectangles (u0, v0, u1, v1 rows) cover, in the image."""
+    if len(rects) == 0:
+        return EMPTY_ROI
+    low, high = rects[:, :2].min(axis=0), rects[:, 2:].max(axis=0)
+    return Roi(max(int(low[0]), 0), max(int(low[1]), 0), min(int(high[0]) + 1, width), min(int(high[1]) + 1, height))
 
 
-def _splat(zbuf: np.ndarray, roi: Roi, rects) -> None:
-    """Write each rectangle's depth into the z-buffer, keeping the nearest (align's rule).
+@numba.njit(cache=True)
+def _rects(selected, filled, x0, y0, near_raw, scale, k, inverse, modified, bottom_right):
+    """For every selected pixel of the region (raster order) the rectangle of colour pixels
+    (u0, v0, u1, v1, inclusive) that align writes its depth to, its depth (raw) and whether it
+    lies in the band (at least `near_raw`; the selection holds nothing farther than the band).
+    (x0, y0): the region's origin in the depth grid; k, inverse, modified: camera_model.align_model's."""
+    n = 0
+    for r in range(selected.shape[0]):
+        for c in range(selected.shape[1]):
+            if selected[r, c]:
+                n += 1
+    rects = np.empty((n, 4), np.int32)
+    values = np.empty(n, np.uint16)
+    in_band = np.empty(n, np.bool_)
+    i = 0
+    low, high = np.float32(-0.5), np.float32(0.5)
+    for r in range(selected.shape[0]):
+        for c in range(selected.shape[1]):
+            if not selected[r, c]:
+                continue
+            z_raw = filled[r, c]
+            z_m = np.float32(z_raw) * scale
+            u0, v0 = cm.align_corner(c + x0, r + y0, z_m, low, k, inverse, modified)
+            u1, v1 = cm.align_corner(c + x0, r + y0, z_m, high, k, inverse, modified) if bottom_right else (u0, v0)
+            rects[i, 0], rects[i, 1], rects[i, 2], rects[i, 3] = u0, v0, u1, v1
+            values[i] = z_raw
+            in_band[i] = z_raw >= near_raw
+            i += 1
+    return rects, values, in_band
 
-    Rectangles are clipped to the buffer (align skips the colour pixels outside the image,
-    and outside the box nothing is needed). A rectangle of at least 2 x 2 pixels is the
-    union of the 2 x 2 squares at its (width - 1) x (height - 1) top-left positions, and the
-    nearest depth over a union is the nearest over its parts (the minimum does not depend
-    on the order of the writes, nor on overlaps): the squares' top-left pixels take the
-    depth, then an erosion with a 2 x 2 kernel spreads it over each square. A D435's
-    rectangles are 2 x 2 to 3 x 3: 1 to 4 writes each instead of 4 to 9. Thinner ones (cut
-    by the buffer's edge) are written pixel by pixel.
-    """
-    u0, v0, u1, v1, z = rects
+
+@numba.njit(cache=True)
+def _splat(zbuf, x0, y0, rects, values):
+    """Write each rectangle's depth into the z-buffer (whose top-left pixel is colour pixel
+    (x0, y0)), keeping the nearest: align's rule, which does not depend on the order of the
+    writes. Rectangles are clipped to the buffer (align skips the colour pixels outside the
+    image, and outside the box nothing is needed)."""
     h, w = zbuf.shape
-    if z.size == 0:
-        return
-    u0 = np.maximum(u0 - roi.x0, 0)
-    v0 = np.maximum(v0 - roi.y0, 0)
-    u1 = np.minimum(u1 - roi.x0, w - 1)
-    v1 = np.minimum(v1 - roi.y0, h - 1)
-    rw, rh = u1 - u0 + 1, v1 - v0 + 1
-    ok = (rw > 0) & (rh > 0)
-    if not ok.all():
-        u0, v0, rw, rh, z = u0[ok], v0[ok], rw[ok], rh[ok], z[ok]
-        if z.size == 0:
-            return
-    base = v0 * w + u0
-    flat = zbuf.reshape(-1)
-    square = (rw > 1) & (rh > 1)
-    if square.any():
-        np.minimum.at(flat, *_cells(base[square], z[square], rw[square] - 1, rh[square] - 1, w))
-        cv2.erode(zbuf, _SQUARE, dst=zbuf, anchor=(1, 1))
-    if not square.all():
-        thin = ~square
-        np.minimum.at(flat, *_cells(base[thin], z[thin], rw[thin], rh[thin], w))
-
-
-#: rectangles up to this many pixels are written one pixel position at a time
-_FEW_CELLS = 9
-#: the erosion's kernel: a pixel takes the nearest depth of the squares whose top-left pixel
-#: is itself or its neighbours above and to the left
-_SQUARE = np.ones((2, 2), np.uint8)
-
-
-def _cells(base: np.ndarray, z: np.ndarray, rw: np.ndarray, rh: np.ndarray, w: int):
-    """The flat indices (in a buffer `w` wide) of every pixel of the rectangles whose top-left
-    pixel is `base`, `rw` x `rh` pixels, and the depth of each."""
-    cw, ch = int(rw.max()), int(rh.max())
-    if cw * ch <= _FEW_CELLS:
-        # one pass per pixel of the largest rectangle, over the rectangles that have it
-        targets, depths = [base], [z]
-        for cell in range(1, cw * ch):
-            dv, du = divmod(cell, cw)
-            has = (rw > du) & (rh > dv)
-            targets.append(base[has] + (dv * w + du))
-            depths.append(z[has])
-        return np.concatenate(targets), np.concatenate(depths)
-    # large ones (a depth pixel near the camera, sensors far from parallel): grouped by size,
-    # by a stable counting sort, then one slice per size
-    stride = ch + 1
-    key = rw * stride + rh
-    key = key.astype(np.uint16 if int(key.max()) < 65536 else np.int64)  # 16 bits sort by radix
-    order = np.argsort(key, kind="stable")
-    base, z = base[order], z[order]
-    counts = np.bincount(key)
-    targets, depths = [], []
-    start = 0
-    for k in np.flatnonzero(counts):
-        n = int(counts[k])
-        cw, ch = divmod(int(k), stride)
-        offsets = (np.arange(ch)[:, None] * w + np.arange(cw)[None, :]).reshape(-1)
-        targets.append((base[start:start + n, None] + offsets[None, :]).reshape(-1))
-        depths.append(np.repeat(z[start:start + n], offsets.size))
-        start += n
-    return np.concatenate(targets), np.concatenate(depths)
+    for i in range(len(values)):
+        z = values[i]
+        for v in range(max(rects[i, 1] - y0, 0), min(rects[i, 3] - y0, h - 1) + 1):
+            for u in range(max(rects[i, 0] - x0, 0), min(rects[i, 2] - x0, w - 1) + 1):
+                if z < zbuf[v, u]:
+                    zbuf[v, u] = z

@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from cell.tracker import camera_model as cm
+from cell.tracker import compiled
 from cell.tracker.blobs import blob_mask, blob_width_m
 from cell.tracker.cloud import cloud_pixels, deproject_pixels, remove_outliers, surface_to_axis, voxel_centres
 from cell.tracker.curve import arc_length_m, fit_chain, longest_unseen_m, misfit_m2, resample
@@ -98,6 +99,7 @@ class Tracker:
         self._still = StillClock()  # how long the grippers have stood still: for the reference match
         self._seen_length_m: float | None = None  # the curve's length when last seen whole
         keep_freed_memory()  # a frame's temporaries would fault their pages in on every frame
+        compiled.ready()  # seconds on a first run: before the first frame, not in it
 
     def reset(self) -> None:
         """Forget the last tracked shape: the next frame is tracked as a first one."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 #: A prior older than this gripper travel (m, either gripper) says nothing about the frame.
@@ -60,40 +61,40 @@ def adaptive_band_m(expected_cam_m: np.ndarray | None, grippers_cam_m: np.ndarra
     return (near, far) if near < far else (fixed_near, fixed_far)
 
 
-#: in_tube's distances come from matrix products, whose rounding differs from
-#: squared_distance_to_polyline's by about 1e-16 of the squared coordinates; a point whose
-#: distance to a segment is within this (relative to them) of the radius is decided by
-#: squared_distance_to_polyline itself, so the answer is always that of its formula
-_UNSURE = 1e-12
-
-
 def in_tube(points_cam_m: np.ndarray, curve_cam_m: np.ndarray, radius_m: float) -> np.ndarray:
-    """Which points lie within `radius_m` of the polyline `curve_cam_m` (bool per point):
-    squared_distance_to_polyline(points, curve) <= radius^2, four times faster."""
-    points, curve = np.asarray(points_cam_m, float), np.asarray(curve_cam_m, float)
-    r2 = radius_m * radius_m
-    if len(points) == 0 or len(curve) < 2:
-        return squared_distance_to_polyline(points, curve) <= r2
-    a, ab = curve[:-1], np.diff(curve, axis=0)
-    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    pp, aa = np.einsum("ij,ij->i", points, points), np.einsum("ij,ij->i", a, a)
-    # |p - a|^2, (p - a).ab and the clamped projection t, for every point and segment at once
-    dot = points @ ab.T - np.einsum("ij,ij->i", a, ab)
-    t = np.clip(dot / length2, 0.0, 1.0)
-    d2 = (pp[:, None] - 2.0 * (points @ a.T)) + aa - t * (2.0 * dot - t * length2)
-    if (np.abs(d2 - r2) <= _UNSURE * (1.0 + pp.max() + aa.max())).any():
-        return squared_distance_to_polyline(points, curve) <= r2
-    return (d2 <= r2).any(axis=1)
+    """Which points lie within `radius_m` of the polyline `curve_cam_m` (bool per point)."""
+    return squared_distance_to_polyline(points_cam_m, curve_cam_m) <= radius_m * radius_m
 
 
 def squared_distance_to_polyline(points_cam_m: np.ndarray, curve_cam_m: np.ndarray) -> np.ndarray:
-    """Each point's squared distance (m^2) to the nearest point of the polyline `curve_cam_m`."""
-    points = np.asarray(points_cam_m, float)
-    if len(points) == 0:
-        return np.zeros(0)
-    a, ab = curve_cam_m[:-1], np.diff(curve_cam_m, axis=0)
-    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    ap = points[:, None, :] - a[None, :, :]  # (points, segments, 3): a few hundred voxel centres
-    t = np.clip(np.einsum("psk,sk->ps", ap, ab) / length2, 0.0, 1.0)
-    d = ap - t[:, :, None] * ab[None, :, :]
-    return np.einsum("psk,psk->ps", d, d).min(axis=1)
+    """Each point's squared distance (m^2) to the nearest point of the polyline `curve_cam_m`
+    (a single point: the distance to it). Compiled: a frame asks it of a hundred voxel
+    centres against a hundred segments, up to four times (NumPy's (points, segments, 3)
+    temporaries took 0.2 ms of it)."""
+    points = np.ascontiguousarray(points_cam_m, dtype=float).reshape(-1, 3)
+    curve = np.ascontiguousarray(curve_cam_m, dtype=float).reshape(-1, 3)
+    if len(points) == 0 or len(curve) == 0:
+        return np.full(len(points), np.inf)
+    return _squared_distances_to_polyline(points, curve)
+
+
+@numba.njit(cache=True)
+def _squared_distances_to_polyline(points, curve):
+    """squared_distance_to_polyline's loops: per segment a + t (b - a), t clamped to [0, 1]."""
+    segments = max(len(curve) - 1, 1)
+    ab = np.zeros((segments, 3))
+    length2 = np.full(segments, 1e-18)
+    for j in range(len(curve) - 1):
+        for d in range(3):
+            ab[j, d] = curve[j + 1, d] - curve[j, d]
+        length2[j] = max(ab[j, 0] * ab[j, 0] + ab[j, 1] * ab[j, 1] + ab[j, 2] * ab[j, 2], 1e-18)
+    out = np.empty(len(points))
+    for i in range(len(points)):
+        best = np.inf
+        for j in range(segments):
+            apx, apy, apz = points[i, 0] - curve[j, 0], points[i, 1] - curve[j, 1], points[i, 2] - curve[j, 2]
+            t = min(max((apx * ab[j, 0] + apy * ab[j, 1] + apz * ab[j, 2]) / length2[j], 0.0), 1.0)
+            dx, dy, dz = apx - t * ab[j, 0], apy - t * ab[j, 1], apz - t * ab[j, 2]
+            best = min(best, dx * dx + dy * dy + dz * dz)
+        out[i] = best
+    return out

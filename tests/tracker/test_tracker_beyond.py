@@ -96,23 +96,22 @@ def test_the_tube_is_the_distance_to_the_polyline():
 
 
 @pytest.mark.parametrize("offset_m", [0.0, 30.0])
-def test_the_tube_answers_as_the_polyline_distance_does_to_the_last_bit(offset_m):
-    """in_tube's faster distances decide every point as squared_distance_to_polyline <= r^2
-    does, points on the tube's surface (to the last bit of that formula) and far from the
-    origin included."""
+def test_the_polyline_distance_is_the_projection_clamped_to_each_segment(offset_m):
+    """The compiled distances against NumPy's (points, segments, 3) formula, on random walks near
+    the origin and 30 m from it (where the squared coordinates dwarf the distances), and a curve
+    of one point: the distance to it."""
     rng = np.random.default_rng(8)
-    radius = 0.015
-    for _ in range(200):
+    for _ in range(50):
         curve = np.cumsum(rng.normal(0, 0.01, (60, 3)), axis=0) + [offset_m, 0.0, 0.45]
         points = curve[rng.integers(0, 60, 120)] + rng.normal(0, 0.015, (120, 3))
-        # a few points on the surface: a radius from a segment's middle, across it; their squared
-        # distance lands on either side of r^2 by an ulp or two
-        seg = rng.integers(0, 59, 5)
-        along = curve[seg + 1] - curve[seg]
-        across = np.cross(along, rng.normal(size=(5, 3)))
-        across /= np.linalg.norm(across, axis=1, keepdims=True)
-        points[:5] = (curve[seg] + curve[seg + 1]) / 2 + radius * across
-        assert np.array_equal(in_tube(points, curve, radius), squared_distance_to_polyline(points, curve) <= radius ** 2)
+        ap = points[:, None, :] - curve[None, :-1, :]
+        ab = np.diff(curve, axis=0)
+        t = np.clip(np.einsum("psk,sk->ps", ap, ab) / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
+        d = ap - t[:, :, None] * ab[None]
+        expected = np.einsum("psk,psk->ps", d, d).min(axis=1)
+        assert np.allclose(squared_distance_to_polyline(points, curve), expected, rtol=1e-9, atol=1e-15)
+    point = np.array([[offset_m, 0.0, 0.45]])
+    assert np.allclose(squared_distance_to_polyline(point + [0.0, 0.03, 0.04], point), [0.05 ** 2])
 
 
 def test_the_adaptive_band():
