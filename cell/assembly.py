@@ -107,6 +107,7 @@ def assemble(job, job_path: str | Path, job_text: str, options: RunOptions) -> C
     """Start what the job needs (the robot simulator) and return the parts, camera not started."""
     from cell.joblog import JobLogWriter
     from cell.tracker import Tracker
+    from cell.tracker.compiled import ready as prepare_tracker
 
     params = job.tracker
     reference = _reference(options.reference_log, params) if options.reference_log else None
@@ -143,7 +144,7 @@ def assemble(job, job_path: str | Path, job_text: str, options: RunOptions) -> C
             log.write_truth(frame.index, truth.centreline_base_m, truth.centreline_cam_m)
 
     return CellParts(camera=camera, robot=client, robot_address=address, log=log, calibrate=calibrate,
-                     make_tracker=make_tracker, frame_extras=frame_extras if scene is not None else None,
+                     make_tracker=make_tracker, prepare_tracker=prepare_tracker, frame_extras=frame_extras if scene is not None else None,
                      on_reply=on_reply, close=close)
 
 

@@ -28,7 +28,7 @@ from cell.exit_codes import ExitCode
 from cell.rapid.protocol import check_ready_for_new_job, stop_cause_text
 from cell.values import Calibration, Frame, GripperReply, Shape
 
-#: a tracker that took longer than this to construct says why (a first run compiles its kernels)
+#: a tracker whose kernels took longer than this to make ready says why (a first run compiles them)
 SLOW_TRACKER_START_S = 2.0
 
 STATES = [
@@ -130,6 +130,8 @@ class CellParts:
     calibrate: Callable[[Camera], Calibration]
     #: builds the per-frame tracker for a calibration: (frame, reply) -> Shape
     make_tracker: Callable[[Calibration], Callable[[Frame, GripperReply], Shape]]
+    #: makes the tracker's compiled kernels ready, before the camera streams (seconds on a machine's first run)
+    prepare_tracker: Callable[[], None] = lambda: None
     #: extra records for a frame (the simulated cell's ground truth), or None
     frame_extras: Callable[[Frame], None] | None = None
     #: told every gripper reply (the synthetic scene following an external robot), or None
@@ -235,17 +237,13 @@ class Supervisor:
     def _work(self) -> None:
         parts = self.parts
         self.begin()
+        self._prepare_tracker()  # before the camera streams: it would count every frame of a compile as dropped
         parts.camera.start()
         self._check_interrupt()
         self.camera_ready()
         self.calibration = parts.calibrate(parts.camera)
         parts.log.write_calibration(self.calibration)
-        since = self.clock()
         track = parts.make_tracker(self.calibration)
-        took_s = self.clock() - since
-        if took_s > SLOW_TRACKER_START_S:
-            self._note("info", f"tracker ready in {took_s:.1f} s (its compiled kernels: compiled on a first run "
-                               f"on this machine, then loaded from Numba's cache)")
         self._check_interrupt()
         self.calibrated()
         parts.robot.connect()
@@ -261,6 +259,14 @@ class Supervisor:
         self._note("info", "motion released" if status == 0 else f"START answered status {status} (already released)")
         self.released()
         self._track(track)
+
+    def _prepare_tracker(self) -> None:
+        since = self.clock()
+        self.parts.prepare_tracker()
+        took_s = self.clock() - since
+        if took_s > SLOW_TRACKER_START_S:
+            self._note("info", f"tracker ready in {took_s:.1f} s (its compiled kernels: compiled on a first run "
+                               f"on this machine, then loaded from Numba's cache)")
 
     def _track(self, track) -> None:
         parts, timeout_s = self.parts, self.job.camera.frame_timeout_s

@@ -177,16 +177,20 @@ def test_the_dlo_directions_reach_the_log_where_the_controller_reports_them(cell
         assert any("the tracker gets the DLO's direction at both grips" in e.text for e in contents.events)
 
 
-def test_a_slow_tracker_start_is_said_before_the_robot_link(cell, monkeypatch):
-    """A first run on a machine compiles the tracker's kernels (seconds) after calibration: the
+def test_a_slow_tracker_start_is_said_before_the_camera_starts(cell, monkeypatch):
+    """A first run on a machine compiles the tracker's kernels (seconds) before the camera starts: the
     operator reads why the cell waits there (here the threshold is 0 s, so any start is slow)."""
     from cell import supervisor
 
     monkeypatch.setattr(supervisor, "SLOW_TRACKER_START_S", 0.0)
     run = cell.run()
     assert run.code == 0, run.outcome
-    texts = [e.text for e in read_log(run.log).events]
-    ready = [i for i, text in enumerate(texts) if text.startswith("tracker ready in ")]
-    link = [i for i, text in enumerate(texts) if text.startswith("robot link up")]
-    assert len(ready) == 1 and link and ready[0] < link[0], texts
-    assert "compiled on a first run" in texts[ready[0]]
+    contents = read_log(run.log)
+    texts = [e.text for e in contents.events]
+    ready = [e for e in contents.events if e.text.startswith("tracker ready in ")]
+    assert len(ready) == 1 and "compiled on a first run" in ready[0].text, texts
+    # before the camera streams (its frames would count as dropped), so before the robot link too
+    camera_ready = [t for t in contents.transitions if t.trigger == "camera_ready"]
+    link = [e for e in contents.events if e.text.startswith("robot link up")]
+    assert camera_ready and link, (texts, contents.transitions)
+    assert ready[0].log_time_ns < camera_ready[0].log_time_ns < link[0].log_time_ns
