@@ -18,6 +18,8 @@ _DISTRIBUTIONS = {
     "open3d": ("open3d-cpu", "open3d"),
     "sklearn": ("scikit-learn",),
     "pyrealsense2": ("pyrealsense2",),
+    # the tracker's compiled kernels (the curve model's EM steps): its code generator shapes their last bits
+    "numba": ("numba",),
     "mcap": ("mcap",),
 }
 #: the key of the digest of cell's own Python sources: the package's version number names a release,

@@ -53,7 +53,8 @@ def test_round_trip_is_bit_exact(tmp_path: Path, compression: str, log_format: i
     assert not log.truncated and log.cut is None
     assert log.job_text == JOB_TEXT and log.job_path == "jobs/synthetic.yaml"
     assert log.job_sha256 == hashlib.sha256(JOB_TEXT.encode()).hexdigest()
-    assert {"cell", "python", "numpy", "opencv", "open3d", "sklearn", "pyrealsense2", "platform"} <= log.versions.keys()
+    assert {"cell", "python", "numpy", "opencv", "open3d", "sklearn", "pyrealsense2", "numba",
+            "platform"} <= log.versions.keys()
     assert same_array(log.calibration.cam_to_base, make_calibration().cam_to_base)
     assert len(log.frames) == 8
     for read, wrote in zip(log.frames, written.frames):
