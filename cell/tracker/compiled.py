@@ -13,7 +13,8 @@ import threading
 
 import numpy as np
 
-from cell.tracker import depth, em, prior
+from cell.tracker import camera_model, depth, em, prior
+from cell.values import Extrinsics, Intrinsics
 
 _lock = threading.Lock()
 _ready = False
@@ -32,10 +33,10 @@ def ready() -> None:
             return
         selected = np.full((2, 2), 255, np.uint8)
         filled = np.full((2, 2), 500, np.uint16)
-        k = np.zeros(30, np.float32)
-        k[[2, 3, 9, 13, 17, 23, 24]] = 1.0  # focal lengths and the rotation's diagonal: a finite mapping
+        pinhole = Intrinsics(2, 2, 1.0, 1.0, 2.0, 2.0)
+        k, inverse, modified = camera_model.align_model(pinhole, pinhole, Extrinsics(np.eye(3), np.zeros(3)))
         for bottom_right in (False, True):
-            rects, values, _ = depth._rects(selected, filled, 0, 0, 400, np.float32(0.001), k, False, False,
+            rects, values, _ = depth._rects(selected, filled, 0, 0, 400, np.float32(0.001), k, inverse, modified,
                                             bottom_right)
         depth._splat(np.zeros((2, 2), np.uint16), 0, 0, rects, values)
         points = np.zeros((3, 3))

@@ -244,10 +244,10 @@ def median(values: np.ndarray) -> float:
     return float((part[half - 1] + part[half]) / 2)  # np.median's mean of the middle two
 
 
-def squared_distances(x: np.ndarray, y: np.ndarray, xx: np.ndarray | None = None) -> np.ndarray:
-    """|x_m - y_k|^2 (M, K) by one matrix product, in place (`xx`: the rows' |x_m|^2, if known)."""
+def squared_distances(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """|x_m - y_k|^2 (M, K) by one matrix product, in place."""
     d2 = x @ (-2.0 * y.T)
-    d2 += (np.einsum("md,md->m", x, x) if xx is None else xx)[:, None]
+    d2 += np.einsum("md,md->m", x, x)[:, None]
     d2 += np.einsum("kd,kd->k", y, y)[None, :]
     return np.maximum(d2, 0.0, out=d2)
 
