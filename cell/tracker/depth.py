@@ -171,7 +171,7 @@ def _rects_roi(rects: np.ndarray, width: int, height: int) -> Roi:
     return Roi(max(int(low[0]), 0), max(int(low[1]), 0), min(int(high[0]) + 1, width), min(int(high[1]) + 1, height))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rects(selected, filled, x0, y0, near_raw, scale, k, inverse, modified, bottom_right):
     """For every selected pixel of the region (raster order) the rectangle of colour pixels
     (u0, v0, u1, v1, inclusive) that align writes its depth to, its depth (raw) and whether it
@@ -202,7 +202,7 @@ def _rects(selected, filled, x0, y0, near_raw, scale, k, inverse, modified, bott
     return rects, values, in_band
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _splat(zbuf, x0, y0, rects, values):
     """Write each rectangle's depth into the z-buffer (whose top-left pixel is colour pixel
     (x0, y0)), keeping the nearest: align's rule, which does not depend on the order of the

@@ -11,7 +11,9 @@ length and the clamps with one), so it is solved by a banded Cholesky factorisat
 O(K), where LAPACK's dense one (dposv) did O(K^3). Rounding differs from the NumPy steps in
 the last bits (sums in another order); a matrix that is not positive definite (no grip point
 and no point assigned) falls back to Gaussian elimination with partial pivoting.
-No fast-math: the same frame gives the same bits on every run, which replay checks.
+No fast-math: the same frame gives the same bits on every run, which replay checks. NumPy's
+error model: a division by zero gives inf or NaN (the pipeline then reports the fit as not
+finite) where Python's would raise.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ _MIN_EXPONENT = -40.0
 _MIN_WEIGHT = float(np.exp(_MIN_EXPONENT))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def em_steps(x, y, fixed, target, sigma2, floor2, outlier, stretch, length_m, rest_gain_max, depth_weight,
              steps, tol_m):
     """The EM steps of `cell.tracker.curve.register` from the chain `y` (K, 3), camera frame.
@@ -108,7 +110,7 @@ def em_steps(x, y, fixed, target, sigma2, floor2, outlier, stretch, length_m, re
     return y, taken
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _squared_distances(x, y, wz, out):
     """|x_m - W y_k|^2 into `out` (M, K), W = diag(1, 1, wz)."""
     for i in range(x.shape[0]):
@@ -119,7 +121,7 @@ def _squared_distances(x, y, wz, out):
             out[i, j] = dx * dx + dy * dy + dz * dz
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _solve_spd(a, b):
     """a^-1 b for a symmetric `a` whose entries beyond two off the diagonal are 0: banded
     Cholesky, or Gaussian elimination where `a` is not positive definite."""
@@ -154,7 +156,7 @@ def _solve_spd(a, b):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _solve_general(a, b):
     """a^-1 b by Gaussian elimination with partial pivoting (NaN where `a` is singular)."""
     a, b = a.copy(), b.copy()

@@ -78,7 +78,7 @@ def squared_distance_to_polyline(points_cam_m: np.ndarray, curve_cam_m: np.ndarr
     return _squared_distances_to_polyline(points, curve)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _squared_distances_to_polyline(points, curve):
     """squared_distance_to_polyline's loops: per segment a + t (b - a), t clamped to [0, 1]."""
     segments = max(len(curve) - 1, 1)
