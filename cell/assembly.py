@@ -144,8 +144,8 @@ def assemble(job, job_path: str | Path, job_text: str, options: RunOptions) -> C
             log.write_truth(frame.index, truth.centreline_base_m, truth.centreline_cam_m)
 
     return CellParts(camera=camera, robot=client, robot_address=address, log=log, calibrate=calibrate,
-                     make_tracker=make_tracker, prepare_tracker=prepare_tracker, frame_extras=frame_extras if scene is not None else None,
-                     on_reply=on_reply, close=close)
+                     make_tracker=make_tracker, prepare_tracker=prepare_tracker,
+                     frame_extras=frame_extras if scene is not None else None, on_reply=on_reply, close=close)
 
 
 def new_log_path(log_dir: str | Path, job_name: str) -> Path:

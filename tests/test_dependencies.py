@@ -50,10 +50,10 @@ FLOOR_TESTS = {
     "foxglove-sdk": ["tests/joblog/test_joblog_audit.py"],
     "foxglove-schemas-protobuf": ["tests/joblog/test_joblog_audit.py"],
     "protobuf": ["tests/joblog/test_joblog_audit.py"],
-    # the supervisor's state machine, and every room at once: one whole job on the simulated cell
     # the compiled kernels: align's mapping and z-buffer against librealsense's, the EM steps, the tube
     "numba": ["tests/tracker/test_tracker_camera.py", "tests/tracker/test_tracker_curve.py",
               "tests/tracker/test_tracker_beyond.py"],
+    # the supervisor's state machine, and every room at once: one whole job on the simulated cell
     "transitions": ["tests/faults/test_fault_matrix.py::test_fault[healthy run (for comparison)]"],
 }
 #: tests of the files above left out of the floors' run: they call nothing of a dependency that the

@@ -59,8 +59,8 @@ def test_the_banded_solve_is_the_dense_one(spd):
 
 
 def test_a_singular_system_gives_nan_not_an_exception():
-    """No grip point and no point assigned leaves the M-step's matrix singular (bending and length
-    alone do not fix the chain's position): the solve answers NaN, which the pipeline reports
-    as a fit that is not finite, where a compiled division by zero would otherwise raise."""
+    """A singular M-step matrix (no grip point and no point assigned: bending and length alone do not
+    fix the chain's position; here its extreme, all zeros) gets NaN from the solve, which the pipeline
+    reports as a fit that is not finite, where a compiled division by zero would otherwise raise."""
     a = np.zeros((8, 8))
     assert np.isnan(_solve_spd(a, np.ones((8, 1)))).all()
